@@ -209,7 +209,7 @@ def cells() -> dict[str, dict[str, object]]:
             meta={"description": f"the paper's cell: ABB IRB 4600-40/2.55 on an IRBT 4004 track along world -y "
                                  f"(0-3.6 m), {kind}, table obstacle, bar handed over at home",
                   "notes": [accel_note, "track recessed in the floor: the carriage top (robot base) is at z = 0",
-                            "assembly cases sit in this cell as ../shared/cases/placements.json says"]})
+                            "assembly cases sit in this cell as bench/cases/cases.json says"]})
         out.setdefault("abb_irb4600_40_255", {})[kind] = RobotCell(
             name=f"abb_irb4600_40_255_{kind}",
             robot=RobotModel(model="abb_irb4600_40_255", urdf="robot.urdf", srdf="robot.srdf",

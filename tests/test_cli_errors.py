@@ -132,6 +132,31 @@ def test_an_unwritable_folder_is_refused(capsys, tmp_path):
         locked.chmod(0o700)
 
 
+def test_an_output_that_is_an_input_is_refused_and_the_input_survives(capsys, tmp_path):
+    design = tmp_path / "arch.json"
+    design.write_bytes(DESIGN.read_bytes())
+    before = design.read_bytes()
+    code, _, err = run(capsys, "plan", design, "--cell", CELL, "-o", design, "--no-motion")
+    assert code == 2
+    line = one_line(err)
+    assert "-o" in line and "arch.json" in line and "destroy" in line
+    assert design.read_bytes() == before
+    # the same file reached through another path (a symlink) is the same file
+    link = tmp_path / "link.json"
+    link.symlink_to(design)
+    code, _, err = run(capsys, "plan", design, "--cell", CELL, "-o", link, "--no-motion")
+    assert code == 2 and "destroy" in one_line(err)
+    assert design.read_bytes() == before
+
+
+def test_export_timing_may_rewrite_its_plan_in_place(capsys, tmp_path, plan_file):
+    plan = tmp_path / "plan.json"
+    plan.write_bytes(plan_file.read_bytes())
+    code, _, err = run(capsys, "export", "timing", plan, "-o", plan)
+    assert code == 0, err
+    json.loads(plan.read_text())
+
+
 def test_writable_paths_pass_the_check(tmp_path):
     (tmp_path / "old.json").write_text("{}")
     check_output_path(str(tmp_path / "old.json"), "-o")          # overwriting a file is allowed

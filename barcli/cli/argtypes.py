@@ -115,28 +115,32 @@ def request_default(field_name: str, unit: str = "", scale: float = 1.0) -> str:
 
 # -------------------------------------------------------------------------------- output paths
 
-OUTPUTS = "_barcli_outputs"  # namespace attribute: {dest: (flag as typed, path, directory, unless, example)}
+OUTPUTS = "_barcli_outputs"  # {dest: (flag as typed, path, directory, unless, example, may_replace)}
 
 
 class OutputPath(argparse.Action):
     """An option naming a file (or, with ``directory=True``, a folder) the command writes.
 
     Stores the path like ``store`` and records it, with the flag as typed, for ``check_outputs``;
-    ``unless="check"`` skips the check when ``args.check`` is set (the command then only reads).
+    ``unless="check"`` skips the check when ``args.check`` is set (the command then only reads);
+    ``may_replace``: input arguments (dests) this output may overwrite in place (read whole first);
+    any other input file named as the output is refused.
     """
 
     def __init__(self, option_strings: list[str], dest: str, directory: bool = False,
-                 unless: Optional[str] = None, **kwargs: Any) -> None:
+                 unless: Optional[str] = None, may_replace: tuple[str, ...] = (), **kwargs: Any) -> None:
         super().__init__(option_strings, dest, **kwargs)
         self.directory = directory
         self.unless = unless
+        self.may_replace = tuple(may_replace)
 
     def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
                  option_string: Optional[str] = None) -> None:
         setattr(namespace, self.dest, values)
         pending = dict(getattr(namespace, OUTPUTS, None) or {})
         example = self.metavar.lower() if isinstance(self.metavar, str) and "." in self.metavar else "out.json"
-        pending[self.dest] = (option_string or self.dest, values, self.directory, self.unless, example)
+        pending[self.dest] = (option_string or self.dest, values, self.directory, self.unless, example,
+                              self.may_replace)
         setattr(namespace, OUTPUTS, pending)
 
 
@@ -174,7 +178,43 @@ def check_output_path(path: str, flag: str, directory: bool = False, example: st
 
 def check_outputs(args: argparse.Namespace) -> None:
     """Check every output path the parsed command line names (see ``OutputPath``), before any work."""
-    for flag, path, directory, unless, example in (getattr(args, OUTPUTS, None) or {}).values():
+    for flag, path, directory, unless, example, may_replace in (getattr(args, OUTPUTS, None) or {}).values():
         if unless and getattr(args, unless, False):
             continue
         check_output_path(path, flag, directory, example)
+        if not directory:
+            _refuse_overwriting_an_input(args, flag, path, may_replace)
+
+
+def _input_files(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """(argument name, path) of every existing file the command line names outside its outputs."""
+    outputs = {dest for dest in (getattr(args, OUTPUTS, None) or {})}
+    out = []
+    for dest, value in vars(args).items():
+        if dest == OUTPUTS or dest in outputs:
+            continue
+        for v in (value if isinstance(value, (list, tuple)) else [value]):
+            if isinstance(v, (str, os.PathLike)) and str(v) and "\0" not in str(v):
+                try:
+                    if Path(v).is_file():
+                        out.append((dest, str(v)))
+                except OSError:
+                    continue
+    return out
+
+
+def _refuse_overwriting_an_input(args: argparse.Namespace, flag: str, path: str, may_replace: tuple[str, ...]) -> None:
+    """An output file that is one of the command's input files would destroy it: refuse (exit 2)."""
+    p = Path(path)
+    if not p.is_file():
+        return
+    for dest, inp in _input_files(args):
+        if dest in may_replace:
+            continue
+        try:
+            same = os.path.samefile(p, inp)
+        except OSError:
+            continue
+        if same:
+            raise InputError(f"{path} is also the input {inp} ({dest.replace('_', '-')}); writing there would "
+                             "destroy it: give another output path", where=flag)

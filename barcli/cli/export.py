@@ -74,7 +74,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     tm.add_argument("plan", metavar="PLAN.json")
     tm.add_argument("--cell", default=None, help="robot cell: catalog name or cell.json (default: the plan's)")
     tm.add_argument("-o", "--output", action=OutputPath, required=True, metavar="PLAN_TIMED.json",
-                    help="the timed Plan to write")
+                    may_replace=("plan",), help="the timed Plan to write (may be PLAN.json itself)")
     _timing_args(tm)
     tm.set_defaults(func=run_timing)
 
