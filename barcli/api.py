@@ -278,11 +278,13 @@ def matching_cells(tool_kind: str, near: str = "") -> list[str]:
 def process_tool_findings(process: Optional[str], cell: RobotCell, cell_ref: str = "",
                           subject: str = "design", path: str = "$.data.process") -> list:
     """A finding when the cell's tool cannot do ``process``, naming the catalog cells that can."""
-    from .validate import TOOL_OF_PROCESS, validate_process_tool
+    from .motion import PROCESSES
+    from .validate import validate_process_tool
 
-    need = TOOL_OF_PROCESS.get(process or "")
+    declared = PROCESSES.get(process or "")
+    need = declared.tool_kind if declared is not None else None
     alternatives = matching_cells(need, cell_ref) if need and need != cell.tool.kind else []
-    return validate_process_tool(process, cell, cell_ref or cell.name, alternatives, subject=subject, path=path)
+    return validate_process_tool(process, need, cell, cell_ref or cell.name, alternatives, subject=subject, path=path)
 
 
 def plan(design: DesignLike, cell: CellLike, request: RequestLike = None,

@@ -8,11 +8,8 @@ import numpy as np
 import pytest
 
 from barcli.errors import ExportError
+from barcli.export.speeds import action_tcp_speed
 from barcli.export.timing import (
-    EXTRUDE_TEMPLATES,
-    LINEAR_PHASES,
-    LINEAR_TEMPLATES,
-    action_tcp_speed,
     densify,
     finite_differences,
     time_parameterize,
@@ -94,19 +91,20 @@ def test_tcp_speed_cap_through_the_virtual_coordinate():
     assert t[-1] == pytest.approx(0.07 / 0.02, rel=0.05)  # 3.5 s plus short ramps
 
 
-def test_speed_caps_name_real_templates_and_phases():
-    """The linear/extrude template sets name templates the motion layer registers (no stale names), the
-    linear phases name phases, and each template/phase gets the speed its docstring promises."""
-    from barcli.motion.templates import TEMPLATES
-
-    assert LINEAR_TEMPLATES | EXTRUDE_TEMPLATES <= set(TEMPLATES) and not LINEAR_PHASES & set(TEMPLATES)
+def test_speed_caps_come_from_the_declared_phases():
+    """Each built-in template/phase gets the TCP speed its declared Phase caps it at (an action without
+    a phase is its template's first phase); a template no process declares is a clear error."""
     req = PlanRequest(linear_speed=0.04, extrusion_speed=0.008)
     speed = {(t, ph): action_tcp_speed(Action(template=t, parameters={} if ph is None else {"phase": ph}), req)
              for t, ph in [("transit", None), ("transfer", None), ("pick", "approach"), ("pick", "handover"),
                            ("place", "retreat"), ("extrude", "approach"), ("extrude", "extrude"), ("extrude", None)]}
     assert speed == {("transit", None): None, ("transfer", None): None, ("pick", "approach"): 0.04,
                      ("pick", "handover"): 0.04, ("place", "retreat"): 0.04, ("extrude", "approach"): 0.04,
-                     ("extrude", "extrude"): 0.008, ("extrude", None): 0.008}
+                     ("extrude", "extrude"): 0.008, ("extrude", None): 0.04}
+    # without a request: the PlanRequest defaults
+    assert action_tcp_speed(Action(template="extrude", parameters={"phase": "extrude"}), None) == 0.01
+    with pytest.raises(ExportError, match=r"action template 'weld' is not declared by any registered process"):
+        action_tcp_speed(Action(template="weld", parameters={"phase": "seam"}), req, "$.data.steps[0].actions[1]")
 
 
 def test_bad_inputs_are_export_errors():

@@ -158,3 +158,142 @@ def test_declared_tool_signals_match_planned_actions():
             assert ep is not None
             for a in ep.actions:
                 assert a.tool_on == TEMPLATES[a.template].phase(a.parameters["phase"]).tool_on, a.parameters
+
+
+# ------------------------------------------------------------------ a plug-in through the whole CLI
+
+def lay_candidates(ctx, element, built, full_motion, rejected):
+    """Suction lay: the bar is on the suction cup at home; it is lowered into its final pose
+    ("descend") and the cup lets go and lifts off ("lift"). The joint paths are the assembly place
+    motions' (same geometry, same collision rules), under the toy's own template and phase names."""
+    from dataclasses import replace
+
+    renamed = {"approach": "descend", "retreat": "lift"}
+    tally = []
+    for g in ctx.samplers.grasps(element)[:16]:
+        places = place_candidates(ctx, element, built, g, full_motion, rejected)
+        while True:
+            try:
+                motions = next(places)
+            except StopIteration as stop:
+                tally.append(stop.value)
+                break
+            yield Candidate([replace(m, template="lay", phase=renamed[m.phase]) for m in motions], grasp=g,
+                            parameters={"grasp_index": g.index, "choice": motions[0].parameters["choice"]})
+    return f"no lay with any of {len(tally)} grasps" + (f": {tally[0]}" if tally else "")
+
+
+@pytest.fixture
+def suction_lay():
+    """A process declared here alone: its own template ("lay"), phases ("descend", "lift"), tool kind
+    ("suction") and a heuristic ("highest_first"), registered for the test and removed after it."""
+    from barcli.model.names import HEURISTIC_NAMES, TOOL_KINDS
+    from barcli.search.heuristics import HEURISTICS, register_heuristic
+
+    lay = ActionTemplate("lay", holding=True, tool_on=True, parameters=("grasp",), phases=(
+        Phase("descend", tool_on=True, may_touch=("joined bars",), builds=True),
+        Phase("lift", tool_on=False, may_touch=("element at release",))))
+    proc = register_process(Process("suction_lay", ("transit", "lay"), "suction", lay_candidates, templates=(lay,)))
+    # built last: the highest elements first removed, from the design alone (the z heuristic's rule)
+    register_heuristic("highest_first", lambda ctx: lambda e, state: -float(ctx.network.bar(e).axis.midpoint[2]))
+    yield proc
+    PROCESSES.pop("suction_lay")
+    TEMPLATES.pop("lay", None)
+    HEURISTICS.pop("highest_first")
+    PROCESS_NAMES.unregister("suction_lay")
+    TOOL_KINDS.unregister("suction")
+    HEURISTIC_NAMES.unregister("highest_first")
+
+
+def test_a_plug_in_process_plans_exports_and_checks_through_the_cli(suction_lay, tmp_path, capsys):
+    """The plug-in above goes through ``barcli plan``, ``export rapid`` and ``check`` (in this process,
+    where it is registered) like a built-in: the CLI lists and accepts its names, timing caps its linear
+    phases at the TCP speed, RAPID blends them with the linear zone and switches its tool, the checker
+    passes the plan; and the export reads the declarations: without them the plan is refused."""
+    import json
+    import shutil
+
+    from barcli.cli.main import main
+    from barcli.export.rapid_parse import compare_with_plan, read_program
+    from barcli.model import save_document
+    from barcli.robot import RobotKinematics, find_cell
+
+    R = 0.013
+    bars = [((1.25, -1.65, 0.05), (1.25, -1.35, 0.05), None), ((1.45, -1.65, 0.05), (1.45, -1.35, 0.05), None),
+            ((1.10, -1.50, 0.05 + 2 * R), (1.60, -1.50, 0.05 + 2 * R), None)]
+    joints = [((0, 2), (1.25, -1.5, 0.05), (1.25, -1.5, 0.05 + 2 * R)),
+              ((1, 2), (1.45, -1.5, 0.05), (1.45, -1.5, 0.05 + 2 * R))]
+    net = _bars_network(bars, joints, process="suction_lay")  # a registered process is a valid design process
+    net = net.model_copy(update={"supports": [Support(bar=0, point=(1.25, -1.6, 0.05)),
+                                              Support(bar=1, point=(1.45, -1.6, 0.05))]})
+    # the paper's cell with a suction cup (a tool kind only the plug-in names) instead of the gripper
+    catalog = find_cell("abb_irb4600_40_255_track")
+    doc = json.loads(catalog.read_text())
+    doc["data"].update(name="suction_cell")
+    doc["data"]["tool"].update(kind="suction", name="cup", signal_on="")
+    for f in ("robot.urdf", "robot.srdf"):
+        shutil.copy(catalog.parent / f, tmp_path / f)
+    design, cell_file, plan_file = tmp_path / "lay.json", tmp_path / "cell.json", tmp_path / "lay.plan.json"
+    cell_file.write_text(json.dumps(doc))
+    cell = load_cell(cell_file)
+    save_document(net, design)
+
+    with pytest.raises(SystemExit):
+        main(["plan", "--help"])
+    usage = capsys.readouterr().out
+    assert "suction_lay" in usage and "highest_first" in usage  # --process/--heuristic list the registries
+    # the gripper cell cannot do it: the process declares a suction tool
+    assert main(["plan", str(design), "--cell", "abb_irb4600_40_255_track", "-o", str(plan_file), "--quiet"]) != 0
+    err = capsys.readouterr().err
+    assert "is suction_lay but cell" in err and "has a gripper" in err and not plan_file.exists(), err
+    assert main(["plan", str(design), "--cell", str(cell_file), "-o", str(plan_file), "--process", "suction_lay",
+                 "--heuristic", "highest_first", "--tolerance", "0.01", "--reproducible", "--quiet"]) == 0
+    plan = json.loads(plan_file.read_text())["data"]
+    assert plan["process"] == "suction_lay" and plan["sequence"][-1] == 2  # the cross bar rests on the others
+    kin = RobotKinematics.from_cell(cell)
+    linear_speed = PlanRequest().linear_speed
+    for step in plan["steps"]:
+        acts = step["actions"]
+        assert {a["template"] for a in acts} == {"transit", "lay"}
+        assert [a["parameters"]["phase"] for a in acts if a["template"] == "lay"] == ["descend", "lift"]
+        for a in acts:
+            declared = TEMPLATES[a["template"]].phase(a["parameters"].get("phase"))
+            assert a["tool_on"] == declared.tool_on
+            assert (a.get("tcp_path") is not None) == (declared.path == "linear")
+            if declared.path == "linear":  # capped at the request's linear speed, by our own FK
+                q = np.array([p["joint_values"] for p in a["trajectory"]["points"]])
+                t = np.array([p["time_from_start"]["secs"] + 1e-9 * p["time_from_start"]["nsecs"]
+                              for p in a["trajectory"]["points"]])
+                order = [a["trajectory"]["joint_names"].index(n) for n in kin.joint_names]
+                tcp = kin.fk(q[:, order])[:, :3, 3]
+                speed = np.linalg.norm(np.diff(tcp, axis=0), axis=1) / np.diff(t)
+                assert 0.5 * linear_speed < speed.max() <= linear_speed * (1 + 1e-3)
+
+    rapid = tmp_path / "rapid"
+    # a plug-in tool kind has no default signal: a clear error, nothing written
+    assert main(["export", "rapid", str(plan_file), "--cell", str(cell_file), "-o", str(rapid)]) != 0
+    assert "tool kind 'suction' has no default RAPID signal" in capsys.readouterr().err
+    assert not rapid.exists() or not any(rapid.iterdir())
+    assert main(["export", "rapid", str(plan_file), "--cell", str(cell_file), "-o", str(rapid),
+                 "--signal", "doSuction", "--dwell", "2"]) == 0
+    modules = read_program(rapid)
+    from barcli.model import load_document
+    assert compare_with_plan(modules, load_document(plan_file), "track").within()
+    for mod in modules:
+        lays = [a for a in mod.actions if a.template == "lay"]
+        transits = [a for a in mod.actions if a.template == "transit" and len(a.zones) > 1]
+        assert len(lays) == 2 and transits
+        # zones[0] is where the action starts (the previous one's end), the last one stops ("fine")
+        assert all(set(a.zones[1:-1]) == {"z1"} and a.zones[-1] == "fine" for a in lays)  # linear phases
+        assert all(set(a.zones[1:-1]) == {"z10"} for a in transits)  # free phases
+        # the cup lets go of the held bar after the glue dwell, at the start of the lift
+        assert lays[1].waits == [2.0] and lays[1].signals == [("doSuction", 0)]
+
+    capsys.readouterr()
+    assert main(["check", str(plan_file), "--design", str(design), "--cell", str(cell_file), "--format", "json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["sound"] and report["configurations_checked"] > 100 and report["structures_analysed"] == 3
+    # the export reads the declarations: without the template the plan is refused, naming it
+    TEMPLATES.pop("lay")
+    assert main(["check", str(plan_file), "--design", str(design), "--cell", str(cell_file)]) != 0
+    assert "action template 'lay' is not declared by any registered process" in capsys.readouterr().err

@@ -8,6 +8,7 @@ import sys
 
 from ..errors import InputError, RequestFieldError
 from ..model import PlanRequest
+from ..model.names import HEURISTIC_NAMES, PROCESS_NAMES
 from .argtypes import OutputPath, request_default, request_number
 from .statusline import StatusLine
 
@@ -23,10 +24,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--request", metavar="REQUEST.json", help="PlanRequest document; flags below override it")
     p.add_argument("-o", "--output", action=OutputPath, required=True, metavar="PLAN.json",
                    help="where to write the Plan (or the failure report)")
-    p.add_argument("--process", choices=("assembly", "extrusion"),
-                   help="assembly (gripper) or extrusion (default: the design's, else the --request file's, "
-                        f"else {PlanRequest.model_fields['process'].default})")
-    p.add_argument("--heuristic", choices=("stiffplan", "z", "random"),
+    # choices are the registries, read when the command line is: registered plug-ins are accepted and listed
+    p.add_argument("--process", choices=PROCESS_NAMES,
+                   help="assembly (gripper), extrusion (extruder) or a registered plug-in (default: the design's, "
+                        f"else the --request file's, else {PlanRequest.model_fields['process'].default})")
+    p.add_argument("--heuristic", choices=HEURISTIC_NAMES,
                    help=f"order to try elements in {request_default('heuristic')}")
     p.add_argument("--tolerance", type=request_number("tolerance", "a length in metres"), metavar="M",
                    help=f"deformation tolerance of every partial structure {request_default('tolerance', 'm')}")

@@ -12,13 +12,16 @@ steps from 1, as a person does):
   (:func:`barcli.export.timing.finite_differences`) within the robot's limits, track included;
 - **grasp**: a held element is the step's element, the gripper is closed while holding it, and
   at the end of the last held motion the bar (TCP pose by our FK x the plan's grasp) lies on its
-  design axis; in extrusion, the extrude motion runs from node to node;
+  design axis; a phase that traces the element (``Phase.traces``: the extrude motion) runs from
+  node to node. Template and phase properties are the processes' declarations
+  (:mod:`barcli.export.phases`), never tests of their names;
 - **TCP paths**: a stored ``Action.tcp_path`` is the TCP (our FK) of every point of its trajectory;
 - **collisions**: every configuration and every segment between consecutive ones, re-checked at
   ``resolution`` (default 5 mm of TCP / held-bar travel and 0.5 deg per joint, twice as fine as
   the planner's 1 cm / 1 deg), with the held bar attached, the partial structure built (plus the
-  element itself once it is placed, ignored only at the first configuration and segment after its
-  release, where the gripper opens around it);
+  element itself once it is placed: released, or built by a phase (``Phase.builds``); ignored only
+  at the first configuration and segment after that, where the tool opens around it or leaves it,
+  and only in a phase that declares it may touch the "element at release");
 - **deformation**: every partial structure re-analysed by the FEA, max translation within the
   tolerance (``--tolerance`` or the plan's ``tolerance``);
 - **fit-up**: every step's fit-up gap (:mod:`barcli.fea.fitup`) recomputed with our own structural
@@ -37,6 +40,7 @@ import numpy as np
 
 from ..errors import ExportError
 from ..model import BarNetwork, Plan, RobotCell
+from .phases import action_phase
 from .timing import finite_differences
 
 DEFAULT_RESOLUTION = 0.005  # m of TCP / held-bar travel between checked configurations
@@ -144,19 +148,22 @@ def _configs(traj, kin_names: tuple[str, ...]) -> np.ndarray:
     return np.array([[p.joint_values[i] for i in order] for p in traj.points], dtype=float)
 
 
-def _placed_before(step, ai: int) -> bool:
-    """Is the step's element in place during action ``ai``: released after being held, or extruded?"""
-    held_before = False
-    for prev in step.actions[:ai]:
-        if prev.attached == step.element:
-            held_before = True
-        if prev.template == "extrude" and prev.tool_on and prev.parameters.get("phase", "extrude") == "extrude":
-            return True
-    return held_before and step.actions[ai].attached != step.element
+def _placed_before(step, ai: int, phases: list) -> bool:
+    """Is the step's element in place during action ``ai`` (not held by it): held by an earlier action
+    (and so released), or an earlier action's phase builds it (``Phase.builds``: printed, laid)?
+    ``phases``: the declared phase of each action of the step."""
+    if step.actions[ai].attached == step.element:
+        return False
+    return any(prev.attached == step.element or phases[k].builds for k, prev in enumerate(step.actions[:ai]))
 
 
-def _first_after_release(step, ai: int) -> bool:
-    return _placed_before(step, ai) and not (ai > 0 and _placed_before(step, ai - 1))
+def _first_after_release(step, ai: int, phases: list) -> bool:
+    return _placed_before(step, ai, phases) and not (ai > 0 and _placed_before(step, ai - 1, phases))
+
+
+def _step_phases(step) -> list:
+    """The declared phase of each action of a step (ExportError for a template no process declares)."""
+    return [action_phase(a, f"$.data.steps[{step.index}].actions[{k}]") for k, a in enumerate(step.actions)]
 
 
 def check_motion_limits(plan: Plan, kin, problems: list[Problem]) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
@@ -222,6 +229,7 @@ def check_grasps(plan: Plan, network: BarNetwork, kin, configs, problems: list[P
     ids = set(network.bar_ids)
     for step in plan.steps:
         last_held = None
+        phases = _step_phases(step)
         for ai, act in enumerate(step.actions):
             ctx = dict(step=step.index, element=step.element, action=ai, template=act.template)
             if act.attached is not None:
@@ -238,8 +246,8 @@ def check_grasps(plan: Plan, network: BarNetwork, kin, configs, problems: list[P
                     problems.append(Problem("grasp", f"the grasp changes while the bar is held (action "
                                             f"{last_held[0]} to {ai}): the bar would slip in the gripper", **ctx))
                 last_held = (ai, act)
-            if act.template == "extrude" and act.parameters.get("phase", "extrude") == "extrude" \
-                    and act.direction is not None and (step.index, ai) in configs and step.element in ids:
+            if phases[ai].traces and act.direction is not None and (step.index, ai) in configs \
+                    and step.element in ids:
                 q, t = configs[(step.index, ai)]
                 _check_extrude(network, step, ai, act, kin, q, t, problems)
         if last_held is not None and step.element in ids and (step.index, last_held[0]) in configs:
@@ -301,13 +309,14 @@ def check_collisions(plan: Plan, network: BarNetwork, cell: RobotCell, kin, conf
     built: list[int] = []
     with CollisionWorld(cell, network, kinematics=kin) as world:
         for si, step in enumerate(plan.steps):
+            phases = _step_phases(step)
             for ai, act in enumerate(step.actions):
                 if (step.index, ai) not in configs:
                     continue
                 q, t = configs[(step.index, ai)]
                 ctx = dict(step=step.index, element=step.element, action=ai, template=act.template)
                 obstacles = set(built) & ids
-                placed = _placed_before(step, ai)
+                placed = _placed_before(step, ai, phases)
                 if placed and step.element in ids:
                     obstacles.add(step.element)
                 world.set_built(obstacles)
@@ -317,7 +326,9 @@ def check_collisions(plan: Plan, network: BarNetwork, cell: RobotCell, kin, conf
                     world.attach(act.attached, act.grasp.matrix())
                 else:
                     world.detach()
-                first_ignore = (step.element,) if placed and _first_after_release(step, ai) else ()
+                # the tool may touch the element where it lets go of it / leaves it, if the phase says so
+                first_ignore = (step.element,) if placed and _first_after_release(step, ai, phases) \
+                    and "element at release" in phases[ai].may_touch else ()
                 hit = _first_collision(world, q, t, first_ignore, resolution, angle_step, report)
                 if hit is not None:
                     when, pairs = hit

@@ -5,15 +5,16 @@ from __future__ import annotations
 from typing import Optional
 
 from ..model import BarNetwork, Plan
+from .phases import action_phase
 
 
 def start_nodes(plan: Plan) -> dict[int, int]:
-    """Extrusion: element -> the design node it is printed from (its extrude action's ``direction[0]``)."""
+    """Element -> the design node it is printed from: ``direction[0]`` of its first action in a phase that
+    traces the element (``Phase.traces``: extrusion)."""
     out: dict[int, int] = {}
-    for step in plan.steps:
-        for act in step.actions:
-            if act.template == "extrude" and act.direction is not None \
-                    and act.parameters.get("phase", "extrude") == "extrude":
+    for si, step in enumerate(plan.steps):
+        for ai, act in enumerate(step.actions):
+            if act.direction is not None and action_phase(act, f"$.data.steps[{si}].actions[{ai}]").traces:
                 out.setdefault(step.element, int(act.direction[0]))
                 break
     return out

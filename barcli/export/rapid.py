@@ -50,14 +50,14 @@ from ..errors import ExportError
 from ..model.cell import RobotCell
 from ..model.documents import write_atomic
 from ..model.plan import Plan, Step
-from .timing import EXTRUDE_TEMPLATES, LINEAR_TEMPLATES
+from .phases import action_phase, action_template
 
 MAX_IDENT = 32
 MAX_STRING = 80
 UNUSED_AXIS = "9E9"
 TIME_DECIMALS = 4  # \T resolution 0.1 ms; cumulative times are exact to this (see _durations)
 VALUE_DECIMALS = 4  # 1e-4 deg, 1e-4 mm
-DEFAULT_SIGNALS = {"gripper": "doBcGripper", "extruder": "doBcExtruder"}
+DEFAULT_SIGNALS = {"gripper": "doBcGripper", "extruder": "doBcExtruder"}  # by tool kind; others: tool.signal_on
 MAIN_MODULE = "BARCLI_MAIN"
 TOOL_NAME = "tBarcli"
 WOBJ_NAME = "wBarcli"
@@ -77,7 +77,6 @@ class RapidOptions:
     confirm_each_element: bool = False
     signal: Optional[str] = None  # overrides cell.tool.signal_on
     reposition_speed: str = "v200"
-    process: Optional[str] = None  # "assembly" | "extrusion"; default: the plan's
 
     @property
     def extension(self) -> str:
@@ -236,12 +235,23 @@ def proc_name(module: str) -> str:
 
 
 def _tool_signal(cell: RobotCell, options: RapidOptions) -> str:
-    return check_identifier(options.signal or cell.tool.signal_on or DEFAULT_SIGNALS[cell.tool.kind])
+    """The digital output switching the tool: ``options.signal``, the cell's ``tool.signal_on``, else the
+    default of a built-in tool kind (``DEFAULT_SIGNALS``); ExportError for another kind without one."""
+    name = options.signal or cell.tool.signal_on or DEFAULT_SIGNALS.get(cell.tool.kind)
+    if not name:
+        raise ExportError(f"tool kind {cell.tool.kind!r} has no default RAPID signal: set the cell's tool.signal_on "
+                          "(or give --signal)", where="$.data.tool.signal_on")
+    return check_identifier(name)
 
 
 def element_module(steps: Sequence[Step], cell: RobotCell, axes: AxisMap, options: RapidOptions,
-                   tool_state: bool, process: str) -> tuple[str, bool]:
-    """The text of one element module and the tool state (on/off) it leaves behind."""
+                   tool_state: bool) -> tuple[str, bool]:
+    """The text of one element module and the tool state (on/off) it leaves behind.
+
+    Read from the declared templates and phases (:mod:`barcli.export.phases`): the dwell is waited where
+    the tool switches off in a template that holds the element (the gripper lets go of a glued bar),
+    linear phases are blended with ``options.linear_zone``, free ones with ``options.free_zone``.
+    """
     name = module_name(steps)
     signal = _tool_signal(cell, options)
     w = _Writer()
@@ -255,16 +265,17 @@ def element_module(steps: Sequence[Step], cell: RobotCell, axes: AxisMap, option
     for step in steps:
         body.add(comment(f"step {step_number(step)}: element {step.element}"))
         for ai, act in enumerate(step.actions):
+            where = f"$.data.steps[{step.index}].actions[{ai}]"
             body.add(comment(f"action {ai}: {act.template} (step {step_number(step)}, element {step.element})"))
             if act.tool_on is not None and bool(act.tool_on) != tool_state:
-                if tool_state and not act.tool_on and options.dwell > 0 and process == "assembly":
+                if tool_state and not act.tool_on and options.dwell > 0 and action_template(act, where).holding:
                     body.add(f"WaitTime {fmt_num(options.dwell, 3)};")
                 body.add(f"SetDO {signal}, {1 if act.tool_on else 0};")
                 tool_state = bool(act.tool_on)
             traj = act.trajectory
             if traj is None or not traj.points:
                 continue
-            zone = options.linear_zone if act.template in LINEAR_TEMPLATES | EXTRUDE_TEMPLATES else options.free_zone
+            zone = options.linear_zone if action_phase(act, where).path == "linear" else options.free_zone
             pts = traj.points
             times = [p.time_from_start.seconds for p in pts]
             if any(b <= a for a, b in zip(times[:-1], times[1:])):
@@ -370,7 +381,7 @@ def rapid_program(plan: Plan, cell: RobotCell, options: RapidOptions = RapidOpti
     if names is None:
         raise ExportError("the plan has no trajectories (was it planned with motion=False?)")
     axes = AxisMap.from_names(names, cell.track.joint_name if cell.track else None)
-    process = options.process or plan.process
+    _tool_signal(cell, options)  # a tool without a signal is refused before any module is written
     k = options.elements_per_module
     blocks = [plan.steps[i:i + k] for i in range(0, len(plan.steps), k)]
     files: dict[str, str] = {}
@@ -382,7 +393,7 @@ def rapid_program(plan: Plan, cell: RobotCell, options: RapidOptions = RapidOpti
                 if act.trajectory is not None and act.trajectory.points and list(act.trajectory.joint_names) != names:
                     raise ExportError(f"step {step_number(step)}: trajectories must all use the joints {names}")
         name = module_name(block)
-        text, tool_state = element_module(block, cell, axes, options, tool_state, process)
+        text, tool_state = element_module(block, cell, axes, options, tool_state)
         files[name + options.extension] = text
         modules.append((name, block))
     main = {MAIN_MODULE + options.extension: main_module(modules, plan, cell, options)}

@@ -1,8 +1,8 @@
 """TCP paths of a plan's Cartesian primitives: where the tool centre point goes, for people and Rhino.
 
-A Cartesian primitive (pick, place approach/retreat, extrude and its approach/retreat) moves the
-TCP along a straight line; transit and transfer are free joint-space motions whose TCP path means
-little. ``Action.tcp_path`` holds the TCP position (m, world frame) at every trajectory point of
+A Cartesian action (a linear phase: pick, place approach/retreat, extrude and its approach/retreat)
+moves the TCP along a straight line; transit and transfer are free joint-space motions whose TCP
+path means little. ``Action.tcp_path`` holds the TCP position (m, world frame) at every trajectory point of
 each Cartesian action, by forward kinematics of the cell, so gh_bridge and ``barcli export 3dm``
 draw them without the robot model.
 """
@@ -18,10 +18,10 @@ from ..model.plan import Action, Plan
 from .speeds import action_tcp_speed
 
 
-def is_cartesian(action: Action) -> bool:
+def is_cartesian(action: Action, where: str = "") -> bool:
     """Is this a straight-line TCP motion? The rule of the time parameterisation
-    (:func:`barcli.export.timing.action_tcp_speed`): the actions it caps at a TCP speed."""
-    return action_tcp_speed(action, None) is not None
+    (:func:`barcli.export.speeds.action_tcp_speed`): the actions it caps at a TCP speed (linear phases)."""
+    return action_tcp_speed(action, None, where) is not None
 
 
 def action_tcp_path(action: Action, kin, where: str = "") -> Optional[list[tuple[float, float, float]]]:
@@ -30,7 +30,7 @@ def action_tcp_path(action: Action, kin, where: str = "") -> Optional[list[tuple
     ``kin``: a :class:`barcli.robot.RobotKinematics`; the trajectory may name its joints in any order.
     """
     traj = action.trajectory
-    if not is_cartesian(action) or traj is None or not traj.points:
+    if not is_cartesian(action, where) or traj is None or not traj.points:
         return None
     names = list(traj.joint_names)
     missing = [n for n in kin.joint_names if n not in names]

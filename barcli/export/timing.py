@@ -10,8 +10,9 @@ Each primitive is rest to rest.
 
 Speed factor ``f``: joint speed limits are scaled by ``f`` and acceleration limits by ``f**2``,
 so a free-space trajectory is exactly the full-speed one slowed by ``1/f`` (as a controller
-override would do). Cartesian primitives (approach, retreat, pick, place, extrude) also cap
-the TCP speed (``PlanRequest.linear_speed`` / ``extrusion_speed``, m/s) through a virtual path
+override would do). Linear phases (declared by the processes' templates: approach, retreat, pick,
+place, extrude) also cap the TCP speed (their ``Phase.speed_cap``: ``PlanRequest.linear_speed`` /
+``extrusion_speed``, m/s) through a virtual path
 coordinate equal to the TCP distance travelled (from FK), with velocity limit = TCP speed.
 
 After TOPP-RA, the output is verified by finite differences (the mean-value velocities and
@@ -31,7 +32,7 @@ import numpy as np
 
 from ..errors import ExportError
 from ..model.plan import Duration, JointTrajectory, JointTrajectoryPoint, Plan, Step
-from .speeds import EXTRUDE_TEMPLATES, LINEAR_PHASES, LINEAR_TEMPLATES, action_tcp_speed  # noqa: F401
+from .speeds import action_tcp_speed
 
 log = logging.getLogger(__name__)
 log.addHandler(logging.NullHandler())
@@ -322,8 +323,8 @@ def time_parameterize_plan(plan: Plan, kin, request=None, *, max_step: Optional[
             if act.trajectory is None or not act.trajectory.points:
                 actions.append(act)
                 continue
-            timed = time_trajectory(act.trajectory, kin, request.speed_factor, action_tcp_speed(act, request),
-                                    max_step, where)
+            timed = time_trajectory(act.trajectory, kin, request.speed_factor,
+                                    action_tcp_speed(act, request, f"$.data.steps[{si}].actions[{ai}]"), max_step, where)
             actions.append(act.model_copy(update={"trajectory": timed,
                                                   "duration": timed.points[-1].time_from_start.seconds}))
         new = step.model_copy(update={"actions": actions})

@@ -11,13 +11,14 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
-from typing import Literal, Optional
+from typing import Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..errors import InputError, ValidationFailed
 from ..model import BarNetwork
+from ..model.names import ProcessName
 from ..model.documents import findings_from_validation_error, read_json
 from .detect import import_file
 from .placement import place_network
@@ -107,7 +108,7 @@ def _relative_file(v: str) -> str:
 class CaseRecord(_Strict):
     """One benchmark case: its files, its cell, its tolerance, its placement and the figures to compare with."""
 
-    process: Literal["assembly", "extrusion"]
+    process: ProcessName
     neutral: Optional[str] = Field(None, description="the neutral converted file beside cases.json, if any")
     raw: str = Field(description="the original file, relative to raw/")
     cell: str = Field(description="the robot catalog cell it plans in (barcli robots show NAME)")

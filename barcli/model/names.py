@@ -48,6 +48,11 @@ class NameRegistry:
     def __contains__(self, name: object) -> bool:
         return name in self._names
 
+    def __iter__(self):
+        """The registered names, at the time of iterating: argparse ``choices=`` a registry checks and
+        lists (in ``--help``) the plug-ins registered when the command line is read."""
+        return iter(tuple(self._names))
+
     def check(self, value: str) -> str:
         """``value`` when registered, else the error a ``Literal`` of the registered names gives."""
         if value not in self._names:

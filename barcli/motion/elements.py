@@ -19,6 +19,7 @@ from .element_plan import Candidate, ElementPlan
 from .motions import to_action
 from .processes import Process
 from .reach import ReachService
+from .templates import TEMPLATES
 
 MAX_CACHED_PER_ELEMENT = 4  # successful plans kept per element for re-checking
 
@@ -123,7 +124,8 @@ class ElementPlanner:
 
     def _element_plan(self, element: int, built: frozenset, full_motion: bool, cand: Candidate) -> ElementPlan:
         grasp_T = None if cand.grasp is None else cand.grasp.T_tcp_bar
-        actions = [to_action(m, self.joint_names, element, grasp_T, cand.direction if m.phase == "extrude" else None)
+        actions = [to_action(m, self.joint_names, element, grasp_T,
+                             cand.direction if TEMPLATES[m.template].phase(m.phase).traces else None)
                    for m in cand.motions]
         for a in actions:
             a.parameters.update({k: v for k, v in cand.parameters.items() if k not in a.parameters})

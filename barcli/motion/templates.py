@@ -22,11 +22,20 @@ Touch = Literal["joined bars", "element at release"]
 
 @dataclass(frozen=True)
 class Phase:
-    """One phase of a template's actions (``Action.parameters["phase"]``).
+    """One phase of a template's actions (``Action.parameters["phase"]``): what export and check read.
 
-    ``path``: "linear" (straight TCP line, export moves it with MoveL) or "free" (joint space);
-    ``speed_cap``: the ``PlanRequest`` field (m/s) capping the TCP speed, None: joint limits only;
-    ``tool_on``: gripper closed / extruder on; ``may_touch``: contacts allowed by design.
+    ``path``: "linear" (a straight TCP line: export caps its TCP speed, records its ``tcp_path`` and
+    blends its RAPID waypoints with the linear zone) or "free" (joint space, the free zone);
+    ``speed_cap``: the ``PlanRequest`` field (m/s) capping the TCP speed of a linear phase, None:
+    joint limits only; ``tool_on``: gripper closed / extruder on; ``may_touch``: contacts allowed by
+    design (``barcli check`` ignores the element at the first configuration and segment after it
+    stands only in a phase that declares "element at release");
+    ``builds``: the element stands in the structure once this phase is done (printed, or laid in
+    its final pose), so ``barcli check`` counts it as an obstacle from the next action on (a
+    released held element stands too, without a flag);
+    ``traces``: the TCP runs along the element from node ``direction[0]`` to ``direction[1]``
+    (extrusion): the action records ``direction``, fit-up starts from its first node and
+    ``barcli check`` verifies both ends.
     """
 
     name: str
@@ -34,6 +43,8 @@ class Phase:
     speed_cap: Optional[str] = "linear_speed"
     tool_on: bool = False
     may_touch: tuple[Touch, ...] = ()
+    builds: bool = False
+    traces: bool = False
 
 
 @dataclass(frozen=True)
@@ -55,7 +66,8 @@ class ActionTemplate:
     phases: tuple[Phase, ...] = ()
 
     def phase(self, name: Optional[str]) -> Phase:
-        """The phase called ``name`` (None or unknown: the first phase)."""
+        """The phase called ``name`` (None or unknown: the first phase; a template without phases: one
+        free phase named like it)."""
         for p in self.phases:
             if p.name == name:
                 return p

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional
 
 from ..errors import InputError, ValidationFailed
+from ..model.names import HEURISTIC_NAMES, PROCESS_NAMES
 
 UNIT_SCALE = {"m": 1.0, "mm": 1e-3}  # design unit -> metres
 
@@ -189,8 +190,8 @@ class _OptionsParser(argparse.ArgumentParser):
 
 def _options_parser() -> argparse.ArgumentParser:
     p = _OptionsParser(prog="Options", add_help=False, exit_on_error=False)
-    p.add_argument("--process", choices=("assembly", "extrusion"))
-    p.add_argument("--heuristic", choices=("stiffplan", "z", "random"))
+    p.add_argument("--process", choices=PROCESS_NAMES)  # the registries: plug-ins are accepted
+    p.add_argument("--heuristic", choices=HEURISTIC_NAMES)
     p.add_argument("--tolerance")
     p.add_argument("--seed")
     p.add_argument("--time-limit")

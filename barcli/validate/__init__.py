@@ -20,10 +20,10 @@ from .limits import _MM_HINT, BALL_TOL, NEAR_NODE_TOL, NODE_TOL, PENETRATION_TOL
 from .network import validate_network, units_findings
 from .penetration import candidate_pairs
 from .plan import validate_plan
-from .process import TOOL_OF_PROCESS, validate_process_tool
+from .process import validate_process_tool
 from .request import validate_request
 
-__all__ = ["BALL_TOL", "NEAR_NODE_TOL", "NODE_TOL", "PENETRATION_TOL", "POINT_TOL", "TOOL_OF_PROCESS", "_MM_HINT",
+__all__ = ["BALL_TOL", "NEAR_NODE_TOL", "NODE_TOL", "PENETRATION_TOL", "POINT_TOL", "_MM_HINT",
            "candidate_pairs", "units_findings", "validate_cell", "validate_document", "validate_network",
            "validate_plan", "validate_process_tool", "validate_request"]
 

@@ -1,4 +1,4 @@
-"""The cross-check of a design's process against a cell's tool (assembly needs a gripper, extrusion an extruder)."""
+"""The cross-check of a design's process against a cell's tool (the tool kind the process declares it needs)."""
 
 from __future__ import annotations
 
@@ -6,15 +6,13 @@ from typing import Iterable, Optional
 
 from ..model import Finding, RobotCell
 
-TOOL_OF_PROCESS = {"assembly": "gripper", "extrusion": "extruder"}  # the tool kind each process needs
 
-
-def validate_process_tool(process: Optional[str], cell: RobotCell, cell_name: str = "",
+def validate_process_tool(process: Optional[str], need: Optional[str], cell: RobotCell, cell_name: str = "",
                           alternatives: Iterable[str] = (), subject: str = "design",
                           path: str = "$.data.process") -> list[Finding]:
-    """An error when the cell's tool cannot do ``process`` (assembly needs a gripper, extrusion an
-    extruder); ``alternatives`` (cells that can) go into the message."""
-    need = TOOL_OF_PROCESS.get(process or "")
+    """An error when the cell's tool is not the kind ``need`` that ``process`` needs (its
+    ``Process.tool_kind``: assembly a gripper, extrusion an extruder; None: nothing to check);
+    ``alternatives`` (cells that can) go into the message."""
     have = cell.tool.kind
     if need is None or have == need:
         return []

@@ -30,10 +30,11 @@ ESCAPE_DISTANCES = (0.15, 0.3)  # m: how far a place-approach start must be able
 
 PICK = ActionTemplate("pick", holding=True, tool_on=True,
                       parameters=("grasp", "pick_pose", "approach_distance", "retreat_distance"),
+                      # handover: one configuration at home (the bar is handed over), a line of length 0
                       phases=(Phase("approach", tool_on=False), Phase("retreat", tool_on=True),
-                              Phase("handover", "free", None, tool_on=True)))
+                              Phase("handover", tool_on=True)))
 PLACE = ActionTemplate("place", holding=True, tool_on=True, parameters=("grasp", "approach_path", "retreat_distance"),
-                       phases=(Phase("approach", tool_on=True, may_touch=("joined bars",)),
+                       phases=(Phase("approach", tool_on=True, may_touch=("joined bars",), builds=True),
                                Phase("retreat", tool_on=False, may_touch=("element at release",))))
 
 

@@ -25,7 +25,8 @@ EXTRUDE_STEP = 0.005  # m, at most, between waypoints along the element
 
 EXTRUDE = ActionTemplate("extrude", tool_on=True, parameters=("direction", "tool_axis", "tool_yaw"),
                          phases=(Phase("approach", tool_on=False),
-                                 Phase("extrude", speed_cap="extrusion_speed", tool_on=True),
+                                 Phase("extrude", speed_cap="extrusion_speed", tool_on=True, builds=True,
+                                       traces=True),
                                  Phase("retreat", tool_on=False, may_touch=("element at release",))))
 
 

@@ -15,6 +15,7 @@ from typing import Callable, Generator, Optional
 
 from ...errors import PlanningError
 from ...model.names import PROCESS_NAMES, TOOL_KINDS
+from ...model.request import PlanRequest
 from ..context import ProcessContext
 from ..element_plan import Candidate
 from ..templates import TEMPLATES, ActionTemplate, register_template
@@ -59,7 +60,12 @@ PROCESSES: dict[str, Process] = {}
 
 def register_process(process: Process) -> Process:
     """Add (or replace) a process: registers its templates, and its name and tool kind as names documents
-    may use (``barcli.model.names``); every skeleton name must be a template."""
+    may use (``barcli.model.names``); every skeleton name must be a template, every phase's
+    ``speed_cap`` a ``PlanRequest`` field."""
+    for t in process.templates:
+        caps = [p.speed_cap for p in t.phases if p.speed_cap is not None and p.speed_cap not in PlanRequest.model_fields]
+        if caps:
+            raise ValueError(f"template {t.name!r} caps a speed with {', '.join(caps)}, not PlanRequest fields")
     for t in process.templates:
         register_template(t)
     unknown = [t for t in process.skeleton if t not in TEMPLATES]
