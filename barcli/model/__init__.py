@@ -13,6 +13,7 @@ from .documents import (
     to_document,
     write_atomic,
 )
+from .crossings import Crossing, close_pairs, crossings
 from .geometry import (
     Frame,
     Line,
@@ -28,10 +29,10 @@ from .request import PlanRequest
 
 __all__ = [
     "content_hash",
-    "Action", "Bar", "BarNetwork", "Box", "Connector", "Cylinder", "DOCUMENTS", "Duration", "FailureReport",
+    "Action", "Bar", "BarNetwork", "Box", "Connector", "Crossing", "Cylinder", "DOCUMENTS", "Duration", "FailureReport",
     "Finding", "Frame", "G_STANDARD", "Joint", "JointTrajectory", "JointTrajectoryPoint", "Line", "Material",
     "Mesh", "Node", "Plan", "PlanRequest", "RobotCell", "RobotModel", "Section", "Statistics", "Step",
-    "Support", "Tool", "Track", "bar_frame", "distance_point_segment", "dumps_document", "load_document",
+    "Support", "Tool", "Track", "bar_frame", "close_pairs", "crossings", "distance_point_segment", "dumps_document", "load_document",
     "parse_document", "point_segment_distances", "read_json", "save_document", "segment_segment_distance",
     "segment_segment_distances", "to_document", "write_atomic",
 ]

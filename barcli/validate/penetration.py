@@ -1,5 +1,7 @@
 """Bars whose solids overlap: joined pairs deeper than the tolerance, crossings, bars along each other,
-ends meeting or grazing; a k-d tree prefilter keeps it near-linear in the number of bars."""
+ends meeting or grazing; a k-d tree prefilter (``barcli.model.crossings.close_pairs``) keeps it
+near-linear in the number of bars. Extrusion filaments that cross closer than their diameter fuse
+(a warning naming the pair; ``barcli.model.crossings`` lists them for the planner)."""
 
 from __future__ import annotations
 
@@ -8,42 +10,10 @@ from typing import Any, Optional
 import numpy as np
 
 from ..model import segment_segment_distances
+from ..model.crossings import close_pairs as candidate_pairs
 from .design import DesignView
 from .findings import _mm
 from .limits import PENETRATION_TOL, PENETRATION_TOL_FRACTION
-
-
-def candidate_pairs(P: np.ndarray, Q: np.ndarray, reach: np.ndarray) -> np.ndarray:
-    """Index pairs (i < j) of segments that may be closer than ``reach[i] + reach[j]`` (m).
-
-    Prefilter for the pairwise checks: each segment is sampled at the midpoints of pieces no
-    longer than h, so every point of it is within h/2 of a sample; two segments closer than
-    reach_i + reach_j therefore have samples closer than that + h, which a k-d tree finds.
-    Returns a superset of the close pairs (an (m, 2) int array, sorted); cost ~ number of samples.
-    """
-    from scipy.spatial import cKDTree
-
-    n = len(P)
-    if n < 2:
-        return np.zeros((0, 2), dtype=np.int64)
-    L = np.linalg.norm(Q - P, axis=1)
-    h = max(float(np.median(L)) / 2.0, float(L.sum()) / 200_000.0, 1e-9)
-    k = np.maximum(1, np.ceil(L / h)).astype(np.int64)
-    owner = np.repeat(np.arange(n), k)
-    start = np.cumsum(k) - k
-    local = np.arange(int(k.sum())) - np.repeat(start, k)
-    frac = (local + 0.5) / np.repeat(k, k)
-    samples = P[owner] + (Q - P)[owner] * frac[:, None]
-    radius = h + 2.0 * float(reach.max())
-    tree = cKDTree(samples)
-    sp = tree.query_pairs(radius, output_type="ndarray")
-    if len(sp) == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    i, j = owner[sp[:, 0]], owner[sp[:, 1]]
-    keep = i != j
-    i, j = np.minimum(i[keep], j[keep]), np.maximum(i[keep], j[keep])
-    pairs = np.unique(i * n + j)
-    return np.stack([pairs // n, pairs % n], axis=1)
 
 
 def _penetration_tol(ri: np.ndarray, rj: np.ndarray) -> np.ndarray:
@@ -57,6 +27,8 @@ def check_penetration(d: DesignView) -> None:
     tangent/glue/weld pairs must not overlap deeper than the tolerance. Pairs without a joint:
     a crossing in the middle of both bars is an error; a bar end grazing another bar (its axis
     end stays outside the other's solid) or two bar ends meeting is a warning (odd but plannable).
+    For extrusion a crossing (or an end printed into another filament) is a warning: the
+    filaments fuse there, and the planner treats the pair as touching by design.
     """
     net, bars, P, Q, R, idx, joined = d.net, d.net.bars, d.P, d.Q, d.R, d.idx, d.joined
     n = len(bars)
@@ -124,15 +96,28 @@ def _unjoined_overlap(d: DesignView, a: int, b: int, dd: float, ss: float, tt: f
             d.out.warn(path, f"the end of bar {end_id} grazes bar {side_id} by {_mm(pp)} (axes {_mm(dd)} "
                        f"apart, radii sum {_mm(R[a] + R[b])}) and no joint joins them; trim bar {end_id} or "
                        "join the two.", "bars-end-overlap")
+        elif d.net.process == "extrusion":
+            _fused(d, path, end_id, side_id, dd, pp, R[a] + R[b])
         else:
             fix = (f"if they should meet, split bar {side_id} with a node there and join them; otherwise "
                    f"shorten or move bar {end_id}" if d.net.nodes else f"shorten or move bar {end_id}")
             d.out.error(path, f"the end of bar {end_id} sticks {_mm(R[side_bar] - dd)} into bar {side_id} "
                         f"(axes {_mm(dd)} apart) and no joint joins them; {fix}.", "bars-penetrate")
+    elif d.net.process == "extrusion":
+        _fused(d, path, ia, ib, dd, pp, R[a] + R[b])
     else:
         d.out.error(path, f"bars {ia} and {ib} cross through each other: their axes are {_mm(dd)} apart, "
                     f"less than the sum of their radii ({_mm(R[a] + R[b])}), and no joint joins them; move "
                     "one so they clear or just touch.", "bars-penetrate")
+
+
+def _fused(d: DesignView, path: str, ia: int, ib: int, dd: float, pp: float, diameter: float) -> None:
+    """Extrusion elements ia, ib (ids) with no shared node whose axes pass dd (m) apart, closer than
+    ``diameter`` (the sum of their radii): the printed filaments fuse there (a warning)."""
+    d.out.warn(path, f"elements {ia} and {ib} pass {_mm(dd)} apart without a shared node, closer than the "
+               f"filament diameter ({_mm(diameter)}; overlap {_mm(pp)}): printed, they fuse at the crossing "
+               "and the planner treats them as touching there; add a node if they should be joined.",
+               "filaments-fuse")
 
 
 def _end_node(bar: Any, s: float) -> Optional[int]:
