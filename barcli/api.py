@@ -321,7 +321,7 @@ def plan(design: DesignLike, cell: CellLike, request: RequestLike = None,
     if mismatch:
         raise ValidationFailed(mismatch[0].message)
     structure = StructuralModel.from_network(network)
-    with MotionPlanner(robot_cell, network, req, seed=req.seed) as motion:
+    with MotionPlanner(robot_cell, network, req, seed=req.seed, structure=structure) as motion:
         result = plan_construction(network, req, structure, motion=motion, progress=progress,
                                    should_stop=should_stop, design_name=design_name, cell_name=cell_name)
         result = record_fit_up(result, network, structure)

@@ -16,6 +16,10 @@ at their joint (contact within ``joint zone`` of the joint's points), no deeper 
 that share an extrusion node overlap there by construction and may do so anywhere in the node's
 zone, to the sum of their radii. Grounded elements (with a support) may rest on the floor, sunk
 no deeper than their axis (extrusion frames start on the build plate with their axes at z = 0).
+
+Built bars stand at their design poses, or where the FEA of the partial structure puts them
+(``set_built(ids, poses)``, :mod:`barcli.collision.deformed`): a grown cylinder on the displaced
+chord, and at its joints the allowed depth grows by the displacement of its contact point.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ import math
 import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Iterable, Optional, Sequence
+from typing import TYPE_CHECKING, Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -33,6 +37,9 @@ from ..model import BarNetwork, Box, Cylinder, Mesh, RobotCell, bar_frame
 from ..robot import RobotKinematics, cell_srdf_path, parse_srdf_disabled_pairs
 from ..robot.urdf import matrix_to_rpy, resolved_urdf_element
 from .bullet import pb, pose, quiet
+
+if TYPE_CHECKING:
+    from .deformed import BarPose
 
 G_ROBOT, G_STATIC, G_HELD, G_PROBE = 1, 2, 4, 8
 M_ROBOT = G_ROBOT | G_STATIC | G_HELD
@@ -45,6 +52,7 @@ PENETRATION_TOLERANCE = 1e-3  # m, joined bars may overlap this much at their jo
 DEFAULT_RESOLUTION = 0.01  # m of TCP (and held-bar end) travel between checked configurations
 DEFAULT_ANGLE_STEP = math.radians(1.0)  # rad per joint between checked configurations
 FAR = 1.0e4
+GROW_STEP = 5e-5  # m: a posed built bar's growth is rounded up to a multiple of this (few shapes per bar)
 
 
 # bar frame (x along the axis) -> PyBullet cylinder frame (z along the axis)
@@ -89,7 +97,10 @@ class CollisionWorld:
         self._held_T: Optional[np.ndarray] = None
         self._moving: dict[int, int] = {}  # element -> dynamic body (held or probed)
         self._moving_bodies: set[int] = set()
-        self._static: dict[int, int] = {}  # element -> static body (built)
+        self._static: dict[int, int] = {}  # element -> static body (built, at its design pose)
+        self._posed: dict[tuple[int, int], int] = {}  # (element, growth in GROW_STEPs) -> static body
+        self._active: dict[int, tuple[int, ...]] = {}  # built element -> the bodies standing for it now
+        self._slack: dict[int, Mapping[int, float]] = {}  # posed body -> joint index -> extra depth (m)
         self._open()
 
     # -- set-up ---------------------------------------------------------------------------------
@@ -248,8 +259,10 @@ class CollisionWorld:
         self._bar_shape: dict[int, int] = {}
         self._neigh = net.neighbours()
         self._joints: dict[tuple[int, int], list] = {}
-        for j in net.joints:
+        self._joint_index: dict[int, int] = {}  # id(joint) -> its index in network.joints
+        for k, j in enumerate(net.joints):
             self._joints.setdefault(tuple(sorted(j.bars)), []).append(j)
+            self._joint_index[id(j)] = k
         for bar in net.bars:
             T = bar_frame(bar.axis.start, bar.axis.end)
             self._bar_T[bar.id] = T
@@ -308,17 +321,62 @@ class CollisionWorld:
             pass
 
     # -- scene state ---------------------------------------------------------------------------
-    def set_built(self, element_ids: Iterable[int]) -> None:
-        """The partial structure: these elements are built (cylinders of their radius), the others not."""
+    def set_built(self, element_ids: Iterable[int], poses: Optional[Mapping[int, "BarPose"]] = None,
+                  design_too: bool = False) -> None:
+        """The partial structure: these elements are built (cylinders of their radius), the others not.
+
+        ``poses`` (element -> :class:`barcli.collision.deformed.BarPose`): stand those built elements on
+        their displaced chords, grown by their ``grow`` (rounded up to ``GROW_STEP``), with the extra
+        depth ``joint_slack`` allowed at their joints; the others stand at their design poses.
+        ``design_too``: a posed element stands at its design pose as well (a contact with either
+        counts). Bodies are made once per element and growth and only moved afterwards.
+        """
         new = set(int(e) for e in element_ids)
         for e in new - self._built:
             self._require(e)
         c = self._cid
+        poses = poses or {}
         for e in self._built - new:
-            pb.setCollisionFilterGroupMask(self._static[e], -1, 0, 0, physicsClientId=c)
-        for e in new - self._built:
-            pb.setCollisionFilterGroupMask(self._static[e], -1, G_STATIC, M_STATIC, physicsClientId=c)
+            for b in self._active.pop(e):
+                pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
+        for e in new:
+            p = poses.get(e)
+            if p is None:
+                bodies: tuple[int, ...] = (self._static[e],)
+            else:
+                b = self._posed_body(e, p)
+                self._slack[b] = p.joint_slack
+                bodies = (b, self._static[e]) if design_too else (b,)
+            old = self._active.get(e, ())
+            if old != bodies:
+                for b in old:
+                    if b not in bodies:
+                        pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
+                for b in bodies:
+                    if b not in old:
+                        pb.setCollisionFilterGroupMask(b, -1, G_STATIC, M_STATIC, physicsClientId=c)
+                self._active[e] = bodies
         self._built = new
+
+    def _posed_body(self, element: int, p: "BarPose") -> int:
+        """The body of ``element`` grown by ``p.grow`` (made on first use), moved onto ``p``'s chord."""
+        c = self._cid
+        k = max(0, int(math.ceil(float(p.grow) / GROW_STEP - 1e-9)))
+        b = self._posed.get((element, k))
+        if b is None:
+            bar = self.network.bar(element)
+            g = k * GROW_STEP
+            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + g, height=bar.axis.length + 2 * g,
+                                          physicsClientId=c)
+            b = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=[FAR, FAR, FAR],
+                                   physicsClientId=c)
+            pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
+            self._posed[(element, k)] = b
+            self._body_element[b] = element
+            self._names[(b, -1)] = f"element {element}"
+        pos, orn = pose(bar_frame(p.start, p.end) @ _BAR_TO_CYL)   # design length centred on the chord
+        pb.resetBasePositionAndOrientation(b, pos, orn, physicsClientId=c)
+        return b
 
     @property
     def built(self) -> frozenset[int]:
@@ -365,8 +423,9 @@ class CollisionWorld:
             pos, orn = pb.multiplyTransforms(st[4], st[5], self._held_off[0], self._held_off[1])
             pb.resetBasePositionAndOrientation(self._moving[self._held], pos, orn, physicsClientId=c)
 
-    def _allowed(self, moving_el: int, built_el: int, pa, pb_, depth: float) -> bool:
-        """The touch-by-design rule for a contact between a moving element and a built one (see module doc)."""
+    def _allowed(self, moving_el: int, built_el: int, pa, pb_, depth: float, built_body: Optional[int] = None) -> bool:
+        """The touch-by-design rule for a contact between a moving element and a built one (see module
+        doc); ``built_body``: the built element's body, whose ``joint_slack`` applies when it is posed."""
         if built_el not in self._neigh.get(moving_el, ()):
             return False
         ra = self.network.bar(moving_el).radius
@@ -384,6 +443,12 @@ class CollisionWorld:
             else:
                 zone = 2.0 * (ra + rb) + 2.0 * self.penetration_tolerance
                 max_depth = self.penetration_tolerance
+            # a sagged built bar: its contact point moved (and its body grew) by this much more
+            slack = self._slack.get(built_body) if built_body is not None else None
+            if slack:
+                extra = slack.get(self._joint_index[id(j)], 0.0)
+                max_depth += extra
+                zone += extra
             if depth <= max_depth and all(min(float(np.linalg.norm(x - p)) for p in pts) <= zone for x in (pa, pb_)):
                 return True
         return False
@@ -414,7 +479,7 @@ class CollisionWorld:
                 ma, mb = a in self._moving_bodies, b in self._moving_bodies
                 if ma != mb:
                     mov, stat = (ea, eb) if ma else (eb, ea)
-                    if self._allowed(mov, stat, cp[5], cp[6], -d):
+                    if self._allowed(mov, stat, cp[5], cp[6], -d, b if ma else a):
                         continue
             out.append((self._name(a, cp[3]), self._name(b, cp[4])))
             if first_only:
@@ -509,7 +574,8 @@ class CollisionWorld:
             pb.setCollisionFilterGroupMask(self._static[x], -1, G_STATIC, M_STATIC, physicsClientId=c)
         twin = e in self._built  # the element's own built body would overlap the probe entirely
         if twin:
-            pb.setCollisionFilterGroupMask(self._static[e], -1, 0, 0, physicsClientId=c)
+            for x in self._active[e]:
+                pb.setCollisionFilterGroupMask(x, -1, 0, 0, physicsClientId=c)
         b = self._moving_body(e)
         pos, orn = pose(self._bar_T[e] @ _BAR_TO_CYL)
         pb.resetBasePositionAndOrientation(b, pos, orn, physicsClientId=c)
@@ -523,7 +589,7 @@ class CollisionWorld:
                 other = self._body_element.get(cp[2])
                 if other is not None and (other in ignore_elements or other not in want):
                     continue
-                if other is not None and self._allowed(e, other, cp[5], cp[6], -cp[8]):
+                if other is not None and self._allowed(e, other, cp[5], cp[6], -cp[8], cp[2]):
                     continue
                 if self._on_floor(e, cp[2], -cp[8]):
                     continue
@@ -536,7 +602,8 @@ class CollisionWorld:
             for x in extra:  # the world's partial structure is left as it was
                 pb.setCollisionFilterGroupMask(self._static[x], -1, 0, 0, physicsClientId=c)
             if twin:
-                pb.setCollisionFilterGroupMask(self._static[e], -1, G_STATIC, M_STATIC, physicsClientId=c)
+                for x in self._active[e]:
+                    pb.setCollisionFilterGroupMask(x, -1, G_STATIC, M_STATIC, physicsClientId=c)
         return sorted(set(out))
 
 

@@ -21,7 +21,10 @@ steps from 1, as a person does):
   the planner's 1 cm / 1 deg), with the held bar attached, the partial structure built (plus the
   element itself once it is placed: released, or built by a phase (``Phase.builds``); ignored only
   at the first configuration and segment after that, where the tool opens around it or leaves it,
-  and only in a phase that declares it may touch the "element at release");
+  and only in a phase that declares it may touch the "element at release"), every built bar where
+  our own FEA of that partial structure puts it (:func:`deformed_poses`: a cylinder on its displaced
+  chord grown to contain the bent bar, 81 stations; a plan that says it was made with
+  ``deformed_collision`` off is checked at the design poses as well);
 - **deformation**: every partial structure re-analysed by the FEA, max translation within the
   tolerance (``--tolerance`` or the plan's ``tolerance``);
 - **fit-up**: every step's fit-up gap (:mod:`barcli.fea.fitup`) recomputed with our own structural
@@ -51,6 +54,7 @@ RATE_TOL = 1e-4  # relative, on velocity and acceleration limits (times are stor
 POSE_TOL = 1e-3  # m, placed bar / extrusion end against the design
 TCP_PATH_TOL = 1e-6  # m, a stored TCP path point against the FK of its configuration
 FIT_UP_TOL = 1e-9  # m, recorded fit-up gap against the recomputed one
+DEFORMED_STATIONS = 81  # displaced axis stations per bar of our deformed collision bodies
 
 
 @dataclass(frozen=True)
@@ -299,14 +303,63 @@ def _check_extrude(network, step, ai, act, kin, q, t, problems) -> None:
                                 step=step.index, element=step.element, action=ai, template=act.template))
 
 
+def deformed_poses(model, network: BarNetwork, built, stations: int = DEFORMED_STATIONS) -> Optional[dict]:
+    """Where our FEA puts the bars of the partial structure ``built`` (element -> ``BarPose``), computed
+    here, not by the planner's code: per bar the cylinder on the displaced chord, grown by the largest
+    distance of ``stations`` displaced axis stations and the mesh nodes from the chord, plus the
+    stretch and r sin(largest tilt of a station segment); joint slack = contact point displacement +
+    growth. None: empty or infeasible partial structure (design poses)."""
+    from ..collision import BarPose
+    from ..errors import StructureError
+
+    ids = sorted(int(b) for b in built)
+    if not ids:
+        return None
+    try:
+        shape = model.deformed(ids)
+    except StructureError:
+        return None
+    net = network.in_metres()
+    out = {}
+    for b in ids:
+        bar = net.bar(b)
+        p0, p1 = np.asarray(bar.axis.start, float), np.asarray(bar.axis.end, float)
+        t = np.linspace(0.0, 1.0, stations)[:, None]
+        axis = shape.displaced(b, p0 + t * (p1 - p0))
+        pts = np.vstack([axis, shape.displaced(b, shape.bars[b].node_points)])
+        a, e = axis[0], axis[-1]
+        d = e - a
+        L = float(np.linalg.norm(d))
+        u = d / L
+        along = (pts - a) @ u
+        radial = float(np.linalg.norm(pts - a - np.outer(along, u), axis=1).max())
+        beyond = float(max(0.0, -along.min(), along.max() - L))        # axis points past the chord's ends
+        seg = np.diff(axis, axis=0)
+        sin_tilt = float(np.linalg.norm(np.cross(seg / np.linalg.norm(seg, axis=1)[:, None], u), axis=1).max())
+        grow = radial + beyond + max(0.0, 0.5 * (L - bar.axis.length)) + bar.radius * sin_tilt
+        slack = {}
+        for j, jt in enumerate(net.joints):
+            for side in (0, 1):
+                if jt.bars[side] == b:
+                    moved = float(np.linalg.norm(shape.displacement(b, np.asarray(jt.points[side], float))))
+                    slack[j] = max(slack.get(j, 0.0), moved) + grow
+        out[b] = BarPose(start=a, end=e, grow=grow, joint_slack=slack)
+    return out
+
+
 def check_collisions(plan: Plan, network: BarNetwork, cell: RobotCell, kin, configs, report: CheckReport,
                      resolution: float = DEFAULT_RESOLUTION, angle_step: float = DEFAULT_ANGLE_STEP,
-                     progress: Optional[Callable[[int, int], None]] = None) -> None:
-    """Re-check every configuration and segment at ``resolution`` with our own rules (see module doc)."""
+                     progress: Optional[Callable[[int, int], None]] = None, deformed: bool = True) -> None:
+    """Re-check every configuration and segment at ``resolution`` with our own rules (see module doc);
+    ``deformed``: built bars where our FEA of each partial structure puts them."""
     from ..collision import CollisionWorld
+    from ..fea import StructuralModel
 
     ids = set(network.bar_ids)
     built: list[int] = []
+    model = StructuralModel.from_network(network) if deformed else None
+    poses: dict[frozenset, Optional[dict]] = {}
+    design_too = plan.deformed_collision is False
     with CollisionWorld(cell, network, kinematics=kin) as world:
         for si, step in enumerate(plan.steps):
             phases = _step_phases(step)
@@ -319,7 +372,13 @@ def check_collisions(plan: Plan, network: BarNetwork, cell: RobotCell, kin, conf
                 placed = _placed_before(step, ai, phases)
                 if placed and step.element in ids:
                     obstacles.add(step.element)
-                world.set_built(obstacles)
+                if model is not None:
+                    key = frozenset(obstacles)
+                    if key not in poses:
+                        poses[key] = deformed_poses(model, network, key)
+                    world.set_built(obstacles, poses[key], design_too=design_too)
+                else:
+                    world.set_built(obstacles)
                 held = act.attached is not None and act.attached == step.element and act.grasp is not None \
                     and act.attached in ids
                 if held:

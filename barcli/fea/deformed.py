@@ -209,7 +209,8 @@ class DeformedStructure:
 
     def chord(self, bar: int, n: int = 41, interpolation: Interpolation = "hermite") -> "DisplacedChord":
         """The straight cylinder that stands in for the deformed bar: its displaced axis end points, and
-        how far the displaced axis strays from that chord (m; over ``n`` stations and every mesh node).
+        how far the displaced axis strays from that chord (m; over ``n`` stations and every mesh node),
+        and the largest angle (rad) between the deformed axis and the chord (its cross-sections tilt by it).
 
         A rigid collision body of the bar placed on the chord and thickened by ``deviation`` encloses
         the deformed bar (up to the stations' spacing).
@@ -221,7 +222,9 @@ class DeformedStructure:
         d = b - a
         t = np.clip((pts - a) @ d / float(d @ d), 0.0, 1.0)
         dev = float(np.linalg.norm(pts - (a + t[:, None] * d), axis=1).max())
-        return DisplacedChord(bar=int(bar), start=a, end=b, deviation=dev)
+        seg = np.diff(pts[:max(int(n), 2)], axis=0)          # the stations' polyline: the deformed tangent
+        cos = np.clip(seg @ d / (np.linalg.norm(seg, axis=1) * np.linalg.norm(d)), -1.0, 1.0)
+        return DisplacedChord(bar=int(bar), start=a, end=b, deviation=dev, tilt=float(np.arccos(cos).max()))
 
     def node_displacement(self, design_node: int) -> Optional[np.ndarray]:
         """Extrusion: translation (m, (3,)) of the design's node ``design_node``; None if no built element has it."""
@@ -256,6 +259,7 @@ class DisplacedChord:
     start: np.ndarray      # (3,) m, where the FEA puts the design axis start
     end: np.ndarray        # (3,) m, ... and the design axis end
     deviation: float       # m, max distance of the deformed axis from the segment start-end
+    tilt: float = 0.0      # rad, largest angle between the deformed axis (station to station) and the chord
 
 
 @dataclass(frozen=True)

@@ -114,6 +114,8 @@ class Plan(_Model):
     heuristic: str = ""
     seed: int = 0
     motion: bool = True
+    deformed_collision: Optional[bool] = Field(None, description="planned with built bars where the FEA of each "
+                                               "partial structure puts them (None: not recorded)")
     sequence: list[int] = Field(default_factory=list, description="element ids in construction order")
     steps: list[Step] = Field(default_factory=list)
     total_cycle_time: Optional[NonNegativeFloat] = None

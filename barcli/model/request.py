@@ -24,6 +24,9 @@ class PlanRequest(BaseModel):
     motion: bool = Field(True, description="False: sequence + stiffness + end-pose IK/collision only")
     approach_distance: PositiveFloat = Field(0.07, description="linear approach/retreat at pick and place, m")
     retreat_distance: PositiveFloat = Field(0.07, description="m")
+    deformed_collision: bool = Field(True, description="check robot, tool and held bar against every built bar "
+                                     "where the FEA of the current partial structure puts it (a cylinder on its "
+                                     "displaced chord, grown to contain the bent bar); False: at its design pose")
     grasp_clearance: float = Field(0.005, ge=0, description="grasps keep this clear of bar ends and contacts, m")
     rrt_time_limit: PositiveFloat = Field(5.0, description="RRT-Connect effort per transit/transfer query, nominal s: "
                                           "an iteration budget (160 per s), the same on any machine")

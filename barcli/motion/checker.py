@@ -8,7 +8,7 @@ cheap values. ``check_motion`` re-checks a primitive's ``Motion`` with the rules
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -23,16 +23,34 @@ class CollisionService:
     """The collision world of one cell and design, checked scene by scene; counts checks in ``stats``.
 
     ``resolution`` (m of TCP / held-bar travel) and ``angle_step`` (rad per joint) are the
-    default spacing of segment checks.
+    default spacing of segment checks. ``poses(built)``: where the built bars of a partial
+    structure stand (element -> ``barcli.collision.BarPose``, e.g. ``DeformedPoses``; None: the
+    design poses), so every scene is checked against its own deformed partial structure.
     """
 
-    def __init__(self, world, kin, stats: MotionStats, resolution: float, angle_step: float) -> None:
+    def __init__(self, world, kin, stats: MotionStats, resolution: float, angle_step: float,
+                 poses: Optional[Callable[[frozenset], Optional[Mapping]]] = None) -> None:
         self.world = world
         self.kin = kin
         self.stats = stats
         self.resolution = resolution
         self.angle_step = angle_step
+        self.poses = poses
         self._shown: Optional[Scene] = None  # the scene the world holds now
+
+    @property
+    def deformed(self) -> bool:
+        """Do built bars stand where their partial structure's FEA puts them (so a scene's subset is
+        not an easier problem: fewer bars may sag more)?"""
+        return self.poses is not None
+
+    def _set_built(self, built: frozenset) -> None:
+        if self.poses is None:
+            self.world.set_built(sorted(built))
+        else:
+            with self.stats.timer("deformed_poses"):
+                poses = self.poses(frozenset(built))
+            self.world.set_built(sorted(built), poses)
 
     def checker(self, scene: Scene) -> "SceneChecker":
         """The collision function of ``scene``."""
@@ -42,7 +60,7 @@ class CollisionService:
         """Put the world in ``scene`` (built elements standing, the held one attached)."""
         if scene is self._shown or scene == self._shown:
             return
-        self.world.set_built(sorted(scene.built))
+        self._set_built(scene.built)
         if scene.held is None:
             self.world.detach()
         else:
@@ -57,7 +75,7 @@ class CollisionService:
         byte-identical to earlier releases (contact points persist between checks otherwise).
         The next check re-shows its scene the same way.
         """
-        self.world.set_built(sorted(scene.built))
+        self._set_built(scene.built)
         if scene.held is None:
             self.world.detach()
         else:

@@ -36,8 +36,9 @@ class ElementPlan:
     """The element-specific primitives of one element.
 
     ``actions`` are the primitives' actions in skeleton order (e.g. pick approach/retreat, place
-    approach/retreat); ``built``: obstacles it is known to be free against; ``planned_in``: the
-    obstacles it was planned with.
+    approach/retreat); ``built``: obstacles it is known to be free against (with any subset of them
+    at their design poses); ``planned_in``: the obstacles it was planned with; ``free_in``: every
+    set of obstacles it was checked against.
     """
 
     element: int
@@ -51,6 +52,7 @@ class ElementPlan:
     full_motion: bool = True
     parameters: dict = field(default_factory=dict)
     planned_in: frozenset = frozenset()
+    free_in: set = field(default_factory=set)
 
     @property
     def start_conf(self) -> np.ndarray:

@@ -1,7 +1,9 @@
 """Element plans of one process, with their cache, failure memo and rejected choices.
 
 A plan found against obstacles S stays collision-free against any subset of S, so a query with
-``built`` a subset of S reuses it directly; otherwise a cached plan of the same element is
+``built`` a subset of S reuses it directly (not when built bars stand where their partial
+structure's FEA puts them: fewer bars may sag more, so only the very sets it was checked against
+count); otherwise a cached plan of the same element is
 re-checked against ``built`` (cheaper than re-planning) and reused if it passes. A failure
 against F is reused for any superset of F (obstacles only add collisions; the candidate
 generators are deterministic). A plan rejected by its connections (``reject``) is dropped and
@@ -108,8 +110,9 @@ class ElementPlanner:
 
     def _cached(self, element: int, built: frozenset, full_motion: bool) -> Optional[ElementPlan]:
         plans = [p for p in self._plans.get(element, []) if p.full_motion >= full_motion]
+        deformed = self.collision.deformed
         for p in plans:
-            if built <= p.built:
+            if (built in p.free_in) if deformed else (built <= p.built):
                 self.stats.cache_hits += 1
                 return p
         for p in plans:
@@ -118,6 +121,7 @@ class ElementPlanner:
                        or (p.full_motion and self.collision.verify_motion(m, element, p.grasp_T, built))
                        for m in p.motions):
                 p.built = p.built | built  # now known free against both
+                p.free_in.add(built)
                 self.stats.cache_hits += 1
                 return p
         return None
@@ -141,4 +145,4 @@ class ElementPlanner:
             confs[m.template] = (confs[m.template][0], m.end)
             dirs[m.template] = (dirs[m.template][0], direction(m.configs[-2:]))
         return ElementPlan(element, actions, cand.motions, confs, dirs, cand.grasp, cand.direction, built,
-                           full_motion, dict(cand.parameters), planned_in=built)
+                           full_motion, dict(cand.parameters), planned_in=built, free_in={built})

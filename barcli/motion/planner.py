@@ -16,7 +16,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..collision import DEFAULT_ANGLE_STEP, DEFAULT_RESOLUTION, CollisionWorld
+from ..collision import DEFAULT_ANGLE_STEP, DEFAULT_RESOLUTION, CollisionWorld, DeformedPoses
 from ..model import BarNetwork, PlanRequest, RobotCell
 from ..robot import RobotKinematics
 from .checker import CollisionService
@@ -39,10 +39,13 @@ class MotionPlanner:
     """Plans the robot motions of a process's plan skeleton in one cell (context manager).
 
     ``kin`` / ``world``: share an existing kinematics / collision world (the caller keeps owning it).
+    ``structure``: the design's structural model (``barcli.fea.StructuralModel``); with the request's
+    ``deformed_collision`` every scene's built bars stand where its FEA puts them.
     """
 
     def __init__(self, cell: RobotCell, network: BarNetwork, request: Optional[PlanRequest] = None,
-                 kin: Optional[RobotKinematics] = None, world: Optional[CollisionWorld] = None, seed: int = 0) -> None:
+                 kin: Optional[RobotKinematics] = None, world: Optional[CollisionWorld] = None, seed: int = 0,
+                 structure=None) -> None:
         self.cell = cell
         self.network = network
         self.request = request or PlanRequest()
@@ -59,7 +62,10 @@ class MotionPlanner:
         self.resolution = float(min(DEFAULT_RESOLUTION, max(MIN_RESOLUTION, 2.0 * r_min)))
         self.angle_step = float(DEFAULT_ANGLE_STEP * self.resolution / DEFAULT_RESOLUTION)
         self.stats = MotionStats()
-        self.collision = CollisionService(self.world, self.kin, self.stats, self.resolution, self.angle_step)
+        self.poses = (DeformedPoses(structure, network)
+                      if structure is not None and self.request.deformed_collision else None)
+        self.collision = CollisionService(self.world, self.kin, self.stats, self.resolution, self.angle_step,
+                                          poses=self.poses)
         self.reach = ReachService(self.kin, self.stats)
         self.transit = TransitPlanner(self.kin, self.reach, self.collision, self.stats,
                                       budget=self.request.rrt_time_limit, seed=self.seed)
@@ -100,7 +106,10 @@ class MotionPlanner:
         return self.elements.failure_reason(element)
 
     def counters(self) -> dict[str, int]:
-        return {"ik_calls": self.stats.ik_calls, "motion_queries": self.stats.motion_queries}
+        out = {"ik_calls": self.stats.ik_calls, "motion_queries": self.stats.motion_queries}
+        if self.poses is not None:
+            out["deformed_structures"] = self.poses.computed
+        return out
 
     # -- direct use (benchmarks, tests) -----------------------------------------------------
     def statistics(self) -> dict:

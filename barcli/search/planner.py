@@ -165,7 +165,9 @@ def plan_construction(network: BarNetwork, request: PlanRequest, structure: Stru
                  "transit_transfer": c.time_connections},
         extra={"candidates_popped": search.stats.candidates_popped,
                "structure_rejections": search.stats.structure_rejections,
-               "element_rejections": search.stats.element_rejections, "connection_retries": c.connection_retries},
+               "element_rejections": search.stats.element_rejections, "connection_retries": c.connection_retries,
+               **({"deformed_structures": int(counts["deformed_structures"])} if "deformed_structures" in counts
+                  else {})},
     )
     meta = {}
     if motion is not None:  # barcli check re-checks at half of these
@@ -173,7 +175,8 @@ def plan_construction(network: BarNetwork, request: PlanRequest, structure: Stru
     plan = Plan(meta=meta, status="solved" if outcome.found else ("interrupted" if outcome.stop_reason == "interrupted"
                                                         else "failed"),
                 design=design_name, cell=cell_name, process=request.process, tolerance=request.tolerance,
-                heuristic=request.heuristic, seed=request.seed, motion=full_motion, statistics=stats)
+                heuristic=request.heuristic, seed=request.seed, motion=full_motion, statistics=stats,
+                deformed_collision=bool(request.deformed_collision) if motion is not None else None)
     if not outcome.found:
         plan.report = failure_report(outcome, motion, c.elements)
         plan.sequence = list(reversed(outcome.deepest_removal_order))
