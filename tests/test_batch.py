@@ -303,6 +303,54 @@ def test_portfolio_winner_solved_and_reproducible(cluster, designs, tmp_path, ca
     cluster.assert_idle("portfolio members still running")
 
 
+def _plan_stopped_once_the_sequence_is_found(design, cell, reached: str, stop: str) -> dict:
+    """On a Dask worker: ``api.plan`` with a batch's StopFlag on the Dask Event ``stop``; when the search
+    has found its sequence and the transit/transfer phase begins, set Event ``reached`` and wait until
+    the client sets ``stop`` (then let the flag's poll interval pass: the stop is due when the phase runs)."""
+    from distributed import Event
+
+    from barcli.batch import tasks
+
+    def progress(p) -> None:
+        if p.phase == "motion":
+            Event(reached).set()
+            assert Event(stop).wait(120), "the client never set the stop event"
+            time.sleep(tasks.STOP_POLL_S)
+
+    plan = api.plan(design, cell, progress=progress, should_stop=tasks.StopFlag(stop))
+    return {"status": plan.status, "reason": plan.report.reason if plan.report else "", "sequence": plan.sequence,
+            "states": plan.statistics.states_expanded, "steps": len(plan.steps)}
+
+
+def test_a_stop_reaches_a_member_planning_its_connections(designs):
+    """A portfolio member that is joining transits/transfers when the race is decided stops at its next
+    query (the connections phase asks the Dask stop event too), not only members still searching."""
+    import cloudpickle
+    import uuid
+
+    from distributed import Event
+
+    from barcli.batch.cluster import connect
+
+    design = load_document(designs["arch_a"], "BarNetwork")
+    free = api.plan(design, CELL)  # unstopped: it solves, and this is its sequence
+    assert free.status == "solved"
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the task above is defined in this file
+    try:
+        with connect(1) as client:
+            reached, stop = (f"barcli-test-{k}-{uuid.uuid4().hex}" for k in ("reached", "stop"))
+            future = client.submit(_plan_stopped_once_the_sequence_is_found, design, CELL, reached, stop, pure=False)
+            assert Event(reached, client=client).wait(120), future.exception() if future.done() else "no motion phase"
+            Event(stop, client=client).set()  # what a race does when another member wins
+            result = future.result(timeout=120)
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    # the search had finished (same sequence, as many states as the free run), the connections did not
+    assert result["status"] == "interrupted" and result["reason"] == "interrupted by the user"
+    assert result["sequence"] == free.sequence and result["states"] == free.statistics.states_expanded
+    assert result["steps"] == 0
+
+
 def test_worker_with_another_barcli_stops_the_batch_at_once(cluster, designs, tmp_path):
     fake = tmp_path / "site"
     shutil.copytree(Path(api.__file__).parent, fake / "barcli", ignore=shutil.ignore_patterns("__pycache__"))

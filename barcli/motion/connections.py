@@ -43,10 +43,12 @@ class ConnectionFailure:
 
 @dataclass
 class Connections:
-    """Actions per step (the skeleton's templates in order, the last step ending back home), or the failure."""
+    """Actions per step (the skeleton's templates in order, the last step ending back home), or the failure,
+    or ``interrupted`` (``should_stop`` said so between two queries: no failure, nothing rejected)."""
 
     actions: Optional[list[list[Action]]]
     failure: Optional[ConnectionFailure] = None
+    interrupted: bool = False
 
 
 class Connector:
@@ -102,11 +104,15 @@ class Connector:
                 return False
         return True
 
-    def plan_connections(self, sequence: list[int], plans: dict[int, ElementPlan]) -> Connections:
+    def plan_connections(self, sequence: list[int], plans: dict[int, ElementPlan],
+                         should_stop: Optional[Callable[[], bool]] = None) -> Connections:
         """Transit/transfer actions joining the element plans in construction order, from and back to home.
 
         On failure the element plan the failed connection leads to (or leaves) is rejected.
+        ``should_stop()`` is asked before every query (a cancelled portfolio member or batch stops
+        here too, not only in the search); once true, the result is ``interrupted``.
         """
+        stop = should_stop or (lambda: False)
         sk = self.process.skeleton
         q = self.home.copy()
         leave = None
@@ -124,6 +130,8 @@ class Connector:
                     continue
                 nxt = self.process.next_primitive(i)
                 q_to = ep.start_of(nxt) if nxt is not None else self.home
+                if stop():
+                    return Connections(None, interrupted=True)
                 act, why = self._connect(name, q, q_to, Scene(built, ep.held(tpl.holding)), leave, ep.arriving(nxt))
                 if act is None:
                     self.reject(ep)
@@ -132,6 +140,8 @@ class Connector:
                 q = q_to
             out.append(acts)
         if sequence:
+            if stop():
+                return Connections(None, interrupted=True)
             act, why = self._connect("transit", q, self.home, Scene(frozenset(sequence)), leave, None, home=True)
             if act is None:
                 self.reject(plans[sequence[-1]])

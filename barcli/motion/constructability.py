@@ -5,7 +5,7 @@ The search (``barcli.search``) sees only this Protocol; ``MotionPlanner`` implem
 
 from __future__ import annotations
 
-from typing import Optional, Protocol
+from typing import Callable, Optional, Protocol
 
 from .connections import Connections
 from .element_plan import ElementPlan
@@ -27,8 +27,10 @@ class Constructability(Protocol):
         plan: asking ``plan_element`` again gives another one."""
         ...
 
-    def plan_connections(self, sequence: list[int], plans: dict[int, ElementPlan]) -> Connections:
-        """Transit/transfer joining the plans in construction order, from and back to home."""
+    def plan_connections(self, sequence: list[int], plans: dict[int, ElementPlan],
+                         should_stop: Optional[Callable[[], bool]] = None) -> Connections:
+        """Transit/transfer joining the plans in construction order, from and back to home; ``should_stop()``
+        is asked between queries and makes the result ``interrupted``."""
         ...
 
     def failure_reason(self, element: int) -> str:

@@ -12,7 +12,7 @@ motions are re-checked ``FINE`` times finer. A plan's checker should use ``resol
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -97,9 +97,11 @@ class MotionPlanner:
         (RRT budget ``HOME_BUDGET``, at most the request's); False rejects the plan."""
         return self.connector.connect_home(plan, frozenset(built), min(HOME_BUDGET, self.request.rrt_time_limit))
 
-    def plan_connections(self, sequence: list[int], plans: dict[int, ElementPlan]) -> Connections:
-        """Transit/transfer actions joining the element plans in construction order, from and back to home."""
-        return self.connector.plan_connections(sequence, plans)
+    def plan_connections(self, sequence: list[int], plans: dict[int, ElementPlan],
+                         should_stop: Optional[Callable[[], bool]] = None) -> Connections:
+        """Transit/transfer actions joining the element plans in construction order, from and back to home
+        (``should_stop()`` asked between queries: ``interrupted`` once true)."""
+        return self.connector.plan_connections(sequence, plans, should_stop)
 
     def failure_reason(self, element: int) -> str:
         """Why the last ``plan_element`` of this element failed ("" if it did not)."""

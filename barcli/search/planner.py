@@ -120,10 +120,14 @@ def find_construction(network: BarNetwork, request: PlanRequest, structure: Stru
             if progress:
                 progress(Progress("motion", len(elements), len(elements), search.stats.states_expanded,
                                   search.stats.backtracks, time.perf_counter() - t_start))
-            joined = motion.plan_connections(outcome.sequence, outcome.element_plans)
+            joined = motion.plan_connections(outcome.sequence, outcome.element_plans, should_stop)
             t_conn += time.perf_counter() - t0
             if joined.actions is not None:
                 actions_per_step = joined.actions
+                break
+            if joined.interrupted:
+                outcome = SearchOutcome(False, [], {}, "interrupted", outcome.removal_order,
+                                        outcome.element_attempts, outcome.element_successes, outcome.infeasible_states)
                 break
             retries += 1
             if joined.failure is None or retries > MAX_CONNECTION_RETRIES:
