@@ -299,7 +299,8 @@ def plan(design: DesignLike, cell: CellLike, request: RequestLike = None,
     the request's process (assembly: gripper, extrusion: extruder) raises ValidationFailed
     (exit 1) before any work. The plan records ``design_name``/``cell_name`` (default: the
     paths or catalog name as given; see :func:`plan_reference`) and their content hashes, and
-    each step's ``fit_up_gap`` (m, :mod:`barcli.fea.fitup`).
+    each step's ``fit_up_gap`` (m, :mod:`barcli.fea.fitup`) and ``max_displacement_near_robot``
+    (m, :mod:`barcli.export.nearby`).
     """
     from .export.fitup import record_fit_up
     from .fea import StructuralModel
@@ -325,6 +326,11 @@ def plan(design: DesignLike, cell: CellLike, request: RequestLike = None,
         result = plan_construction(network, req, structure, motion=motion, progress=progress,
                                    should_stop=should_stop, design_name=design_name, cell_name=cell_name)
         result = record_fit_up(result, network, structure)
+        if result.status == "solved" and req.motion:
+            from .export.nearby import record_displacements_near_robot
+
+            result = record_displacements_near_robot(result, network, motion.world, motion.kin, structure,
+                                                     motion.resolution, motion.angle_step, motion.poses)
         if timed and result.status == "solved" and req.motion:
             from .export.timing import time_parameterize_plan
 

@@ -55,6 +55,10 @@ def run(args: argparse.Namespace) -> int:
                f"structures analysed (max {report.max_deformation * 1000:.3f} mm), "
                + (f"max fit-up gap {report.max_fit_up_gap * 1000:.3f} mm at step {report.max_fit_up_gap_step + 1}, "
                   if report.max_fit_up_gap is not None else "")
+               + (f"max displacement of a built bar within 0.2 m of the robot "
+                  f"{report.max_displacement_near_robot * 1000:.3f} mm at step "
+                  f"{report.max_displacement_near_robot_step + 1}, "
+                  if report.max_displacement_near_robot is not None else "")
                + f"{report.seconds:.1f} s")
     if report.skipped:
         summary += "; skipped: " + ", ".join(report.skipped)

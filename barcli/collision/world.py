@@ -101,6 +101,7 @@ class CollisionWorld:
         self._posed: dict[tuple[int, int], int] = {}  # (element, growth in GROW_STEPs) -> static body
         self._active: dict[int, tuple[int, ...]] = {}  # built element -> the bodies standing for it now
         self._slack: dict[int, Mapping[int, float]] = {}  # posed body -> joint index -> extra depth (m)
+        self._geom_link_cache: Optional[list[int]] = None
         self._open()
 
     # -- set-up ---------------------------------------------------------------------------------
@@ -502,6 +503,40 @@ class CollisionWorld:
         """Colliding pairs at ``q`` by name, e.g. ``("link_4", "element 12")``, sorted, unique."""
         self._set_q(q)
         return sorted(set(tuple(p) for p in self._contacts(tuple(ignore_elements), False)))
+
+    def near_built(self, q: Sequence[float], distance: float, elements: Optional[Iterable[int]] = None) -> set[int]:
+        """Built elements (of ``elements``, default all) whose standing bodies come within ``distance`` (m,
+        signed distance) of a robot link, the tool or the held bar at ``q``."""
+        c = self._cid
+        self._set_q(q)
+        want = set(self._built) if elements is None else set(int(e) for e in elements) & self._built
+        if not want:
+            return set()
+        body_of = {b: e for e in want for b in self._active.get(e, ())}
+        movers = [(self.robot, k) for k in self._geom_links()]
+        if self._held is not None:
+            movers.append((self._moving[self._held], -1))
+        out: set[int] = set()
+        for body, link in movers:
+            lo, hi = pb.getAABB(body, link, physicsClientId=c)
+            over = pb.getOverlappingObjects([v - distance for v in lo], [v + distance for v in hi], physicsClientId=c)
+            for ob, _ in over or ():
+                e = body_of.get(ob)
+                if e is None or e in out:
+                    continue
+                if pb.getClosestPoints(body, ob, distance, linkIndexA=link, physicsClientId=c):
+                    out.add(e)
+            if len(out) == len(want):
+                break
+        return out
+
+    def _geom_links(self) -> list[int]:
+        """Robot link indices (-1 = root) that carry collision geometry."""
+        if self._geom_link_cache is None:
+            c = self._cid
+            self._geom_link_cache = [k for k in sorted(set(self._link_index.values()))
+                                     if pb.getCollisionShapeData(self.robot, k, physicsClientId=c)]
+        return self._geom_link_cache
 
     def segment_steps(self, q1: Sequence[float], q2: Sequence[float], resolution: float = DEFAULT_RESOLUTION,
                       angle_step: float = DEFAULT_ANGLE_STEP) -> int:

@@ -96,6 +96,9 @@ class CheckReport:
     fit_up_gaps: list[dict] = field(default_factory=list)   # per step: step, element, fit_up_gap_m, recorded_m
     max_fit_up_gap: Optional[float] = None                    # m
     max_fit_up_gap_step: Optional[int] = None
+    near_robot: list[dict] = field(default_factory=list)     # per step: step, element, max_displacement_near_robot_m, recorded_m
+    max_displacement_near_robot: Optional[float] = None     # m
+    max_displacement_near_robot_step: Optional[int] = None
     seconds: float = 0.0
     skipped: list[str] = field(default_factory=list)
 
@@ -112,6 +115,9 @@ class CheckReport:
                 "structures_analysed": self.structures_analysed, "max_deformation": self.max_deformation,
                 "max_deformation_step": self.max_deformation_step, "max_fit_up_gap": self.max_fit_up_gap,
                 "max_fit_up_gap_step": self.max_fit_up_gap_step, "fit_up_gaps": self.fit_up_gaps,
+                "max_displacement_near_robot": self.max_displacement_near_robot,
+                "max_displacement_near_robot_step": self.max_displacement_near_robot_step,
+                "near_robot": self.near_robot,
                 "seconds": self.seconds, "skipped": self.skipped}
 
 
@@ -398,6 +404,28 @@ def check_collisions(plan: Plan, network: BarNetwork, cell: RobotCell, kin, conf
             if progress:
                 progress(si + 1, len(plan.steps))
         world.detach()
+
+        def pose_of(key: frozenset) -> Optional[dict]:
+            if key not in poses:
+                poses[key] = deformed_poses(model, network, key)
+            return poses[key]
+
+        _near_robot(plan, network, world, kin, model or StructuralModel.from_network(network), resolution,
+                    angle_step, pose_of if model is not None else None, report)
+
+
+def _near_robot(plan: Plan, network: BarNetwork, world, kin, model, resolution: float, angle_step: float,
+                poses, report: "CheckReport") -> None:
+    """Per step: the largest displacement of a built bar within 0.2 m of the robot (:mod:`.nearby`),
+    at our own spacing, with our own FEA and bodies; reported next to what the plan records."""
+    from .nearby import displacements_near_robot
+
+    vals = displacements_near_robot(plan, network, world, kin, model, resolution, angle_step, poses)
+    for step, v in zip(plan.steps, vals):
+        report.near_robot.append({"step": step.index, "element": step.element,
+                                  "max_displacement_near_robot_m": v, "recorded_m": step.max_displacement_near_robot})
+        if v is not None and (report.max_displacement_near_robot is None or v > report.max_displacement_near_robot):
+            report.max_displacement_near_robot, report.max_displacement_near_robot_step = v, step.index
 
 
 def _first_collision(world, q: np.ndarray, t: np.ndarray, first_ignore: tuple, resolution: float,

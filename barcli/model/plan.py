@@ -77,6 +77,13 @@ class Step(_Model):
                           "on an already-built neighbour (extrusion: of the start node) and where the partial "
                           "structure built before this step has sagged it to (FEA); 0 when the element touches "
                           "nothing built; None: not computed")
+    max_displacement_near_robot: Optional[NonNegativeFloat] = Field(
+        None, description="m: the largest displacement (largest nodal translation, FEA under self-weight) of a "
+                          "built bar whose body comes within 0.2 m (signed distance) of a robot link, the tool or "
+                          "the held bar at some configuration of this step's trajectories, sampled at the "
+                          "planner's collision spacing (barcli.export.nearby); each action against its own partial "
+                          "structure (without the element before its release, with it after); 0 when no built bar "
+                          "comes that near; None: not computed")
     cycle_time: Optional[NonNegativeFloat] = Field(None, description="s")
 
 
