@@ -1,7 +1,14 @@
 """Plan every benchmark case (bench/cases), per heuristic, and print a table next to the paper's times.
 
     python bench/plan.py [--cases SP_arch,IT_arch] [--cases-dir bench/cases] [--heuristics stiffplan,z]
-                         [--no-motion] [--time-limit 600]
+                         [--no-motion] [--time-limit 600] [--check] [--json ROWS.json]
+
+``--check`` times each solved plan (not counted in the wall time) and runs ``barcli check`` on it:
+the table then says whether the plan is sound and its smallest clearance (check's own measure).
+Columns also give the largest fit-up gap and the largest displacement of a built bar near the
+robot that the plan records (issue 13). The script runs against any barcli version that has
+``barcli.api`` (missing figures print "-"), so old and new can be compared side by side:
+``/path/to/old/.venv/bin/python bench/plan.py ...`` in one shell, this checkout's in another.
 
 Cases come from bench/cases (or $BARCLI_SHARED_CASES), placed as the paper planned them and with the
 reference implementation's figures on this kind of machine (2 cores), all from bench/cases/cases.json
@@ -11,6 +18,7 @@ reference implementation's figures on this kind of machine (2 cores), all from b
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -30,6 +38,8 @@ def main() -> int:
     ap.add_argument("--time-limit", type=float, default=600.0)
     ap.add_argument("--no-motion", action="store_true")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--check", action="store_true", help="time and barcli-check every solved plan")
+    ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
     args = ap.parse_args()
     try:
         cases = read_cases(args.cases_dir)
@@ -39,10 +49,11 @@ def main() -> int:
     except BarcliError as e:
         print(f"bench/plan.py: {e}", file=sys.stderr)
         return 2
-    rows = []
+    rows: list[dict] = []
     print("| case | process | bars | heuristic | found | wall time (s) | states | backtracks | max deformation (mm) "
-          "| tolerance (mm) | paper (min) | reference here (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| tolerance (mm) | max fit-up gap (mm) | max displacement near robot (mm) | check | min clearance (mm) "
+          "| paper (min) | reference here (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in names:
         case = load_case(args.cases_dir, name, cases)
         ref = case.record.reference.summary() if case.record.reference else "-"
@@ -53,15 +64,60 @@ def main() -> int:
             t0 = time.perf_counter()
             plan = api.plan(case.network, cell, req, timed=False, design_name=name, cell_name=case.cell)
             wall = time.perf_counter() - t0
-            worst = max((s.max_deformation or 0.0) for s in plan.steps) * 1e3 if plan.steps else float("nan")
             st = plan.statistics
-            row = (f"| {name} | {case.process} | {len(case.network.bars)} | {h} | "
-                   f"{'yes' if plan.status == 'solved' else 'no: ' + (plan.report.reason if plan.report else '')} | "
-                   f"{wall:.1f} | {st.states_expanded} | {st.backtracks} | {worst:.2f} | {case.tolerance * 1e3:.1f} | "
-                   f"{case.paper_minutes if case.paper_minutes else '-'} | {ref} |")
+            row = {"case": name, "process": case.process, "bars": len(case.network.bars), "heuristic": h,
+                   "solved": plan.status == "solved",
+                   "reason": plan.report.reason if plan.report and plan.status != "solved" else "",
+                   "wall_time_s": round(wall, 2), "states": st.states_expanded, "backtracks": st.backtracks,
+                   "max_deformation_mm": _mm(max((s.max_deformation or 0.0) for s in plan.steps)
+                                             if plan.steps else None),
+                   "tolerance_mm": case.tolerance * 1e3,
+                   "max_fit_up_gap_mm": _mm(_largest(plan, "fit_up_gap")),
+                   "max_displacement_near_robot_mm": _mm(_largest(plan, "max_displacement_near_robot")),
+                   "check": None, "min_clearance_mm": None, "check_problems": []}
+            if args.check and plan.status == "solved" and not args.no_motion:
+                row.update(_check(plan, case, cell, req))
             rows.append(row)
-            print(row, flush=True)
+            print(_line(row, case, ref), flush=True)
+            if args.json:
+                args.json.write_text(json.dumps(rows, indent=1))
     return 0
+
+
+def _mm(v) -> "float | None":
+    return None if v is None else round(float(v) * 1e3, 3)
+
+
+def _largest(plan, field: str):
+    """Largest per-step figure ``field`` (m) the plan records, None when no step records it."""
+    vals = [getattr(s, field, None) for s in plan.steps]
+    vals = [v for v in vals if v is not None]
+    return max(vals) if vals else None
+
+
+def _check(plan, case, cell, req) -> dict:
+    """Time the plan (as barcli plan does) and run barcli check on it: sound, min clearance, problems."""
+    from barcli.export.timing import time_parameterize_plan
+    from barcli.robot import RobotKinematics
+
+    timed = time_parameterize_plan(plan, RobotKinematics.from_cell(cell), req)
+    rep = api.check(timed, design=case.network, cell=cell)
+    clear = getattr(rep, "min_clearance", None)
+    return {"check": rep.ok, "min_clearance_mm": _mm(clear),
+            "check_problems": [p.line() for p in rep.problems[:5]]}
+
+
+def _fmt(v, spec: str = ".2f") -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def _line(r: dict, case, ref: str) -> str:
+    found = "yes" if r["solved"] else "no: " + r["reason"]
+    chk = "-" if r["check"] is None else ("sound" if r["check"] else f"{len(r['check_problems'])}+ problems")
+    return (f"| {r['case']} | {r['process']} | {r['bars']} | {r['heuristic']} | {found} | {r['wall_time_s']:.1f} | "
+            f"{r['states']} | {r['backtracks']} | {_fmt(r['max_deformation_mm'])} | {r['tolerance_mm']:.1f} | "
+            f"{_fmt(r['max_fit_up_gap_mm'])} | {_fmt(r['max_displacement_near_robot_mm'])} | {chk} | "
+            f"{_fmt(r['min_clearance_mm'], '.3f')} | {case.paper_minutes if case.paper_minutes else '-'} | {ref} |")
 
 
 if __name__ == "__main__":
