@@ -322,7 +322,12 @@ def plan(design: DesignLike, cell: CellLike, request: RequestLike = None,
     if mismatch:
         raise ValidationFailed(mismatch[0].message)
     structure = StructuralModel.from_network(network)
-    with MotionPlanner(robot_cell, network, req, seed=req.seed, structure=structure) as motion:
+    placement = None
+    if req.compensate_deflection:
+        from .fea import Compensations
+
+        placement = Compensations(structure, network, req.process)
+    with MotionPlanner(robot_cell, network, req, seed=req.seed, structure=structure, placement=placement) as motion:
         result = plan_construction(network, req, structure, motion=motion, progress=progress,
                                    should_stop=should_stop, design_name=design_name, cell_name=cell_name)
         result = record_fit_up(result, network, structure)

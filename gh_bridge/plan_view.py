@@ -147,6 +147,11 @@ class PlanView(object):
         by_element = {int(st["element"]): st.get("max_deformation") for st in self._steps}
         return [None if by_element.get(e) is None else float(by_element[e]) for e in self.sequence]
 
+    def fit_up_gaps(self) -> List[Optional[float]]:
+        """Fit-up gap (m) at the placement of each step's element, in construction order (None: not recorded)."""
+        by_element = {int(st["element"]): st.get("fit_up_gap") for st in self._steps}
+        return [None if by_element.get(e) is None else float(by_element[e]) for e in self.sequence]
+
     # -- motion ----------------------------------------------------------------------------
     def _build_timeline(self) -> None:
         self.segments: List[Segment] = []

@@ -273,11 +273,11 @@ def _traj(names, rows):
 def _hand_plan() -> Plan:
     """Order 2, 0, 1. Clock: transit 0-1 s, place 1-3 s, dwell 3-6 s, transit 6-6.5 s."""
     return Plan(status="solved", design="design.json", sequence=[2, 0, 1], steps=[
-        Step(index=0, element=2, max_deformation=1e-4, actions=[
+        Step(index=0, element=2, max_deformation=1e-4, fit_up_gap=0.0, actions=[
             Action(template="transit", trajectory=_traj(["track", "j1"], [(0.0, [0.0, 0.0]), (1.0, [0.5, 1.0])])),
             Action(template="place", trajectory=_traj(["j1"], [(0.0, [1.0]), (2.0, [2.0])]),
                    tcp_path=[(0.0, 0.0, 0.0), (0.0, 0.0, 0.1), (0.0, 0.1, 0.1)])]),
-        Step(index=1, element=0, max_deformation=2.5e-4, actions=[
+        Step(index=1, element=0, max_deformation=2.5e-4, fit_up_gap=1.5e-4, actions=[
             Action(template="dwell", duration=3.0),
             Action(template="transit", trajectory=_traj(["track", "j1"], [(0.0, [0.5, 2.0]), (0.5, [1.0, 0.0])]))]),
         Step(index=2, element=1, max_deformation=3e-4),

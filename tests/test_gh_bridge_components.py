@@ -302,6 +302,7 @@ def test_plan_import_component(rhino, tmp_path):
     assert out["Colours"] == [(68, 1, 84), (33, 145, 140)]
     assert out["JointNames"] == ["track", "j1"] and out["JointValues"] == pytest.approx([0.5, 1.5])
     assert out["TotalTime"] == pytest.approx(6.5) and out["Deformation"] == [1e-4, 2.5e-4, 3e-4]
+    assert out["FitUpGap"] == [0.0, 1.5e-4, None] and out["Info"].endswith("fit-up gap at step 2: 0.150 mm")
     assert len(out["TCPPaths"]) == 1 and len(out["TCPPaths"][0]) == 3
     assert comp.scheduled == [1000] and all(level == "remark" for level, _ in comp.messages)
     # a compas_fab-like robot gets a Configuration with the plan's values by joint name

@@ -223,3 +223,16 @@ def test_tolerance_far_above_history_is_noted_not_drawn(tmp_path):
     assert not [ln for ln in ax2.lines if ln.get_gid() == "tolerance"]
     assert any(t.get_text() == "tolerance 0.5 mm, 125x the worst step (off scale)" for t in ax2.texts)
     assert ax2.get_ylim() == pytest.approx((0.0, 0.005))
+
+
+def test_fit_up_gap_per_step_is_drawn_with_its_largest_value(tmp_path):
+    _, net = parse_document(json.loads(_design(tmp_path).read_text()))
+    plan = _plan()
+    gaps = [0.0, 4e-5, 1.2e-4, None]
+    plan = plan.model_copy(update={"steps": [s.model_copy(update={"fit_up_gap": g}) for s, g in zip(plan.steps, gaps)]})
+    ax2 = render_figure(plan, net).axes[1]
+    line = [ln for ln in ax2.lines if ln.get_gid() == "fit-up"][0]
+    assert np.allclose(line.get_xdata(), [1, 2, 3]) and np.allclose(line.get_ydata(), [0.0, 0.04, 0.12])
+    label = [t for t in ax2.texts if t.get_gid() == "fit-up-max"][0]
+    assert label.get_text() == "fit-up 0.12 mm (step 3)"
+    assert not [ln for ln in render_figure(_plan(), net).axes[1].lines if ln.get_gid() == "fit-up"]  # none recorded

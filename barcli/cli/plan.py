@@ -38,6 +38,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"whole search {request_default('time_limit', 's')}")
     p.add_argument("--max-backtracks", type=request_number("max_backtracks", "a whole number"), metavar="N",
                    help=f"give up after this many backtracks {request_default('max_backtracks')}")
+    p.add_argument("--compensate", action="store_true",
+                   help="place each element where the sagged partial structure before it has moved its contacts "
+                        "(rigid least-squares fit; extrusion: from the displaced start node), not at its design "
+                        "pose (request compensate_deflection)")
     p.add_argument("--no-motion", action="store_true",
                    help="sequence + stiffness + IK/collision of the primitive end poses only, no trajectories")
     p.add_argument("--reproducible", action="store_true",
@@ -102,6 +106,8 @@ def build_request(args: argparse.Namespace, design=None):
                  if field != "motion" and getattr(args, flag[2:].replace("-", "_")) is not None}
     if args.no_motion:
         overrides["motion"] = False
+    if getattr(args, "compensate", False):
+        overrides["compensate_deflection"] = True
     try:
         return api.load_request(args.request, design, **overrides)
     except RequestFieldError as e:

@@ -12,7 +12,8 @@ steps from 1, as a person does):
   (:func:`barcli.export.timing.finite_differences`) within the robot's limits, track included;
 - **grasp**: a held element is the step's element, the gripper is closed while holding it, and
   at the end of the last held motion the bar (TCP pose by our FK x the plan's grasp) lies on its
-  design axis; a phase that traces the element (``Phase.traces``: the extrude motion) runs from
+  design axis (a plan made with ``compensate_deflection``: within ``COMPENSATED_POSE_TOL`` of the
+  compensated pose we recompute, :func:`compensated_poses`, the extrusion likewise); a phase that traces the element (``Phase.traces``: the extrude motion) runs from
   node to node. Template and phase properties are the processes' declarations
   (:mod:`barcli.export.phases`), never tests of their names;
 - **TCP paths**: a stored ``Action.tcp_path`` is the TCP (our FK) of every point of its trajectory;
@@ -52,6 +53,7 @@ JOIN_TOL = 1e-6  # rad / m between the end of one primitive and the start of the
 LIMIT_TOL = 1e-9  # rad / m beyond a joint limit
 RATE_TOL = 1e-4  # relative, on velocity and acceleration limits (times are stored to the nanosecond)
 POSE_TOL = 1e-3  # m, placed bar / extrusion end against the design
+COMPENSATED_POSE_TOL = 1e-5  # m, placed bar / extrusion end against its recomputed compensated pose
 TCP_PATH_TOL = 1e-6  # m, a stored TCP path point against the FK of its configuration
 FIT_UP_TOL = 1e-9  # m, recorded fit-up gap against the recomputed one
 DEFORMED_STATIONS = 81  # displaced axis stations per bar of our deformed collision bodies
@@ -234,8 +236,33 @@ def check_motion_limits(plan: Plan, kin, problems: list[Problem]) -> dict[tuple[
     return out
 
 
-def check_grasps(plan: Plan, network: BarNetwork, kin, configs, problems: list[Problem]) -> None:
-    """Held element = step element, gripper closed while holding, placed bar on its design axis."""
+def compensated_poses(plan: Plan, network: BarNetwork) -> dict[int, np.ndarray]:
+    """Element -> 4x4 rigid motion of its design pose to where a compensating planner must place it,
+    recomputed with our own StructuralModel (:func:`barcli.fea.compensation` onto the partial
+    structure before it; extrusion: from the start node its extrude action prints from)."""
+    from ..fea import StructuralModel, compensation
+    from .fitup import start_nodes
+
+    net = network.in_metres()
+    model = StructuralModel.from_network(net)
+    starts = start_nodes(plan)
+    ids = set(net.bar_ids)
+    out: dict[int, np.ndarray] = {}
+    built: list[int] = []
+    for step in plan.steps:
+        if step.element not in ids or step.element in out:
+            continue
+        c = compensation(model, net, built, step.element, plan.process, starts.get(step.element))
+        out[step.element] = np.eye(4) if c is None else c.transform
+        built.append(step.element)
+    return out
+
+
+def check_grasps(plan: Plan, network: BarNetwork, kin, configs, problems: list[Problem],
+                 placements: Optional[dict[int, np.ndarray]] = None) -> None:
+    """Held element = step element, gripper closed while holding, placed bar on its design axis, or
+    with ``placements`` (element -> 4x4, :func:`compensated_poses`) at its compensated pose to
+    ``COMPENSATED_POSE_TOL``."""
     ids = set(network.bar_ids)
     for step in plan.steps:
         last_held = None
@@ -259,7 +286,8 @@ def check_grasps(plan: Plan, network: BarNetwork, kin, configs, problems: list[P
             if phases[ai].traces and act.direction is not None and (step.index, ai) in configs \
                     and step.element in ids:
                 q, t = configs[(step.index, ai)]
-                _check_extrude(network, step, ai, act, kin, q, t, problems)
+                _check_extrude(network, step, ai, act, kin, q, t, problems,
+                               None if placements is None else placements.get(step.element))
         if last_held is not None and step.element in ids and (step.index, last_held[0]) in configs:
             ai, act = last_held
             q, t = configs[(step.index, ai)]
@@ -267,12 +295,16 @@ def check_grasps(plan: Plan, network: BarNetwork, kin, configs, problems: list[P
             T = kin.fk(q[-1]) @ act.grasp.matrix()
             p0, p1 = np.asarray(bar.axis.start), np.asarray(bar.axis.end)
             half = 0.5 * np.linalg.norm(p1 - p0)
+            C = None if placements is None else placements.get(step.element)
+            if C is not None:
+                p0, p1 = C[:3, :3] @ p0 + C[:3, 3], C[:3, :3] @ p1 + C[:3, 3]
             ends = [T[:3, 3] - half * T[:3, 0], T[:3, 3] + half * T[:3, 0]]
             err = min(max(np.linalg.norm(ends[0] - p0), np.linalg.norm(ends[1] - p1)),
                       max(np.linalg.norm(ends[0] - p1), np.linalg.norm(ends[1] - p0)))
-            if err > POSE_TOL:
-                problems.append(Problem("grasp", f"at release the bar is {err * 1000:.1f} mm from its design axis "
-                                        f"(tolerance {POSE_TOL * 1000:.0f} mm)", step=step.index, element=step.element,
+            tol, what, nd = (POSE_TOL, "design axis", 1) if C is None else (COMPENSATED_POSE_TOL, "compensated pose", 3)
+            if err > tol:
+                problems.append(Problem("grasp", f"at release the bar is {err * 1000:.{nd}f} mm from its {what} "
+                                        f"(tolerance {tol * 1000:.3g} mm)", step=step.index, element=step.element,
                                         action=ai, template=act.template, time=float(t[-1])))
 
 
@@ -296,16 +328,19 @@ def check_tcp_paths(plan: Plan, kin, configs, problems: list[Problem]) -> None:
                                         "configuration", time=float(t[k]), **ctx))
 
 
-def _check_extrude(network, step, ai, act, kin, q, t, problems) -> None:
+def _check_extrude(network, step, ai, act, kin, q, t, problems, C: Optional[np.ndarray] = None) -> None:
     nodes = {n.id: np.asarray(n.point) for n in network.nodes}
     a, b = act.direction
     bar = network.bar(step.element)
     pa = nodes.get(a, np.asarray(bar.axis.start))
     pb = nodes.get(b, np.asarray(bar.axis.end))
+    if C is not None:   # compensated: printed from the displaced start node
+        pa, pb = C[:3, :3] @ pa + C[:3, 3], C[:3, :3] @ pb + C[:3, 3]
     P = kin.fk(q)[:, :3, 3]
     err = max(np.linalg.norm(P[0] - pa), np.linalg.norm(P[-1] - pb))
-    if err > POSE_TOL:
-        problems.append(Problem("grasp", f"extrusion runs {err * 1000:.1f} mm off its nodes {a} -> {b}",
+    tol, what, nd = (POSE_TOL, "", 1) if C is None else (COMPENSATED_POSE_TOL, " (compensated)", 3)
+    if err > tol:
+        problems.append(Problem("grasp", f"extrusion runs {err * 1000:.{nd}f} mm off its nodes{what} {a} -> {b}",
                                 step=step.index, element=step.element, action=ai, template=act.template))
 
 
@@ -551,7 +586,8 @@ def check_plan(plan: Plan, network: BarNetwork, cell: RobotCell, tolerance: Opti
     has_motion = any(a.trajectory is not None and a.trajectory.points for s in plan.steps for a in s.actions)
     if has_motion:
         configs = check_motion_limits(plan, kin, report.problems)
-        check_grasps(plan, network, kin, configs, report.problems)
+        placements = compensated_poses(plan, network) if plan.compensate_deflection else None
+        check_grasps(plan, network, kin, configs, report.problems, placements)
         check_tcp_paths(plan, kin, configs, report.problems)
         if collisions:
             res, ang = finer_than_planner(plan, resolution, angle_step)

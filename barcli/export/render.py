@@ -143,8 +143,33 @@ def place_labels(ax3: Any, bars: list[tuple[int, np.ndarray, np.ndarray]], fonts
     return placed, dropped
 
 
+def fit_up_history(plan: Plan) -> np.ndarray:
+    """Fit-up gap (m, NaN when not recorded) at placement of each step of the shown sequence."""
+    seq, _ = shown_sequence(plan)
+    by_element = {s.element: s.fit_up_gap for s in plan.steps}
+    return np.asarray([np.nan if by_element.get(e) is None else float(by_element[e]) for e in seq], dtype=float)
+
+
+def draw_fit_up(ax: Any, gaps: np.ndarray, compensated: bool = False) -> None:
+    """The fit-up gap per step (mm) on the deformation history's axes, with its largest value labelled."""
+    has = np.isfinite(gaps)
+    if not has.any():
+        return
+    steps = np.arange(1, len(gaps) + 1)
+    label = "fit-up gap at placement" + (" (compensated)" if compensated else "")
+    ax.plot(steps[has], gaps[has] * 1e3, color="tab:orange", marker="s", markersize=3, linewidth=0.8, zorder=1,
+            label=label, gid="fit-up")
+    k = int(np.nanargmax(gaps))
+    ax.annotate(f"fit-up {gaps[k] * 1e3:.3g} mm (step {k + 1})", (steps[k], gaps[k] * 1e3), textcoords="offset points",
+                xytext=(6, -12), ha="left", fontsize=8, color="tab:orange", gid="fit-up-max")
+    lo, hi = ax.get_ylim()
+    if gaps[k] * 1e3 > 0.9 * hi:
+        ax.set_ylim(lo, 1.2 * gaps[k] * 1e3)
+    ax.legend(loc="upper left", fontsize=8)
+
+
 def render_figure(plan: Plan, network: BarNetwork, title: Optional[str] = None) -> Any:
-    """A matplotlib Figure: 3D structure coloured by order (left), deformation history (right).
+    """A matplotlib Figure: 3D structure coloured by order (left), deformation history and fit-up gap (right).
 
     A failed or interrupted plan shows its deepest partial sequence in build order, numbered from
     1 (the first of them to be built), and says it is partial; step numbers that would overlap
@@ -210,7 +235,8 @@ def render_figure(plan: Plan, network: BarNetwork, title: Optional[str] = None) 
                              [cmap(k / max(n - 1, 1)) for k in range(n)],
                              empty_note=("a partial plan holds no deformation values" if partial
                                          else "the plan holds no deformation values"))
-    ax2.set_title("deformation history", fontsize=10)
+    draw_fit_up(ax2, fit_up_history(plan), bool(plan.compensate_deflection))
+    ax2.set_title("deformation history and fit-up gap", fontsize=10)
 
     dropped: list[int] = []
     if planned:

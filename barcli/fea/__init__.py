@@ -18,11 +18,11 @@ puts the built bars), ``fitup`` (gap between the design and the sagged structure
 from .deformed import BarChain, DeformedBar, DeformedStructure, DisplacedChord, DisplacedContact
 from .element import consistent_udl, global_stiffness, local_axes, local_stiffness
 from .mesh import Mesh, build_mesh
-from .fitup import Compensation, FitUp, compensation, fit_up, fit_up_history, rigid_fit
+from .fitup import Compensation, Compensations, FitUp, compensation, fit_up, fit_up_history, rigid_fit
 from .model import FEAResult, Stats, StructuralModel
 from .solver import available_backends
 
-__all__ = ["BarChain", "Compensation", "DeformedBar", "DeformedStructure", "DisplacedChord", "DisplacedContact",
+__all__ = ["BarChain", "Compensation", "Compensations", "DeformedBar", "DeformedStructure", "DisplacedChord", "DisplacedContact",
            "FEAResult", "FitUp", "Mesh", "Stats", "StructuralModel", "available_backends", "build_mesh", "compensation",
            "consistent_udl", "fit_up", "fit_up_history", "global_stiffness", "local_axes", "local_stiffness",
            "rigid_fit"]

@@ -201,3 +201,28 @@ def compensation(model: "StructuralModel", network: "BarNetwork", built: Iterabl
     ends = np.array([bar.axis.start, bar.axis.end], float)
     moved = ends @ T[:3, :3].T + T[:3, 3]
     return Compensation(element=e, transform=T, residual=res, shift=float(np.linalg.norm(moved - ends, axis=1).max()))
+
+
+class Compensations:
+    """``placement(element, built, start_node=None)`` -> 4x4: the compensated pose of an element placed
+    onto the partial structure ``built`` as a rigid motion of its design pose (identity when the
+    structure before it is infeasible or it touches nothing built); cached per (element, built, start)."""
+
+    def __init__(self, model: "StructuralModel", network: "BarNetwork",
+                 process: Literal["assembly", "extrusion"] = "assembly") -> None:
+        self.model = model
+        self.network = network.in_metres()
+        self.process = process
+        self._cache: dict[tuple, np.ndarray] = {}
+
+    def __call__(self, element: int, built: Iterable[int], start_node: Optional[int] = None) -> np.ndarray:
+        key = (int(element), frozenset(int(b) for b in built) - {int(element)},
+               None if start_node is None else int(start_node))
+        T = self._cache.get(key)
+        if T is None:
+            c = compensation(self.model, self.network, key[1], key[0], self.process, key[2])
+            T = np.eye(4) if c is None else c.transform
+            if len(self._cache) > 50000:
+                self._cache.clear()
+            self._cache[key] = T
+        return T.copy()

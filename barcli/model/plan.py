@@ -121,6 +121,9 @@ class Plan(_Model):
     heuristic: str = ""
     seed: int = 0
     motion: bool = True
+    compensate_deflection: Optional[bool] = Field(None, description="elements placed at the compensated pose "
+                                                  "(barcli.fea.fitup.compensation), not the design pose (None: "
+                                                  "not recorded, design pose)")
     deformed_collision: Optional[bool] = Field(None, description="planned with built bars where the FEA of each "
                                                "partial structure puts them (None: not recorded)")
     sequence: list[int] = Field(default_factory=list, description="element ids in construction order")

@@ -27,6 +27,10 @@ class PlanRequest(BaseModel):
     deformed_collision: bool = Field(True, description="check robot, tool and held bar against every built bar "
                                      "where the FEA of the current partial structure puts it (a cylinder on its "
                                      "displaced chord, grown to contain the bent bar); False: at its design pose")
+    compensate_deflection: bool = Field(False, description="place each element at the rigid least-squares fit of "
+                                        "its contact points onto where the FEA of the partial structure before it "
+                                        "has sagged its built neighbours' contacts (extrusion: print from the "
+                                        "displaced start node), not at its design pose; trajectories go there")
     grasp_clearance: float = Field(0.005, ge=0, description="grasps keep this clear of bar ends and contacts, m")
     rrt_time_limit: PositiveFloat = Field(5.0, description="RRT-Connect effort per transit/transfer query, nominal s: "
                                           "an iteration budget (160 per s), the same on any machine")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -29,6 +29,14 @@ class ProcessContext:
     stats: MotionStats
     linear_step: float = LINEAR_STEP
     angular_step: float = ANGULAR_STEP
+    placement: Optional[Callable[..., np.ndarray]] = None
+
+    def placed(self, element: int, built, start_node: Optional[int] = None) -> np.ndarray:
+        """4x4 rigid motion from the element's design pose to where it is placed onto ``built`` (identity,
+        or the compensation ``placement(element, built, start_node)``: barcli.fea.Compensations)."""
+        if self.placement is None:
+            return np.eye(4)
+        return np.asarray(self.placement(element, frozenset(built), start_node), dtype=float)
 
     @property
     def home(self) -> np.ndarray:

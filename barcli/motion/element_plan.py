@@ -38,7 +38,8 @@ class ElementPlan:
     ``actions`` are the primitives' actions in skeleton order (e.g. pick approach/retreat, place
     approach/retreat); ``built``: obstacles it is known to be free against (with any subset of them
     at their design poses); ``planned_in``: the obstacles it was planned with; ``free_in``: every
-    set of obstacles it was checked against.
+    set of obstacles it was checked against; ``placement_key``: where it places the element (None:
+    the design pose; compensated placements depend on the partial structure).
     """
 
     element: int
@@ -53,6 +54,7 @@ class ElementPlan:
     parameters: dict = field(default_factory=dict)
     planned_in: frozenset = frozenset()
     free_in: set = field(default_factory=set)
+    placement_key: Optional[bytes] = None
 
     @property
     def start_conf(self) -> np.ndarray:

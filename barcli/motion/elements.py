@@ -1,6 +1,7 @@
 """Element plans of one process, with their cache, failure memo and rejected choices.
 
-A plan found against obstacles S stays collision-free against any subset of S, so a query with
+A plan places the element where ``ctx.placed`` says (its design pose, or compensated: then only a
+plan for the same placement is reused). A plan found against obstacles S stays collision-free against any subset of S, so a query with
 ``built`` a subset of S reuses it directly (not when built bars stand where their partial
 structure's FEA puts them: fewer bars may sag more, so only the very sets it was checked against
 count); otherwise a cached plan of the same element is
@@ -14,6 +15,8 @@ again with the same obstacles takes the next candidate of the same generator (``
 from __future__ import annotations
 
 from typing import Iterator, Optional
+
+import numpy as np
 
 from .checker import CollisionService
 from .context import ProcessContext
@@ -35,7 +38,7 @@ class ElementPlanner:
         self.stats = ctx.stats
         self.joint_names = joint_names
         self._plans: dict[int, list[ElementPlan]] = {}
-        self._failures: dict[int, list[tuple[frozenset, bool, str]]] = {}
+        self._failures: dict[int, list[tuple[frozenset, bool, str, Optional[bytes]]]] = {}
         self._reasons: dict[int, str] = {}
         self._rejected: dict[int, set] = {}  # element -> sampled choices whose connections failed
         # the generator of each cached plan, by id(plan): (its query, generator); a rejected plan's
@@ -60,11 +63,12 @@ class ElementPlanner:
         built = frozenset(built) - {element}
         self.stats.element_queries += 1
         with self.stats.timer("element_cache"):
-            hit = self._cached(element, built, full_motion)
+            pk = self._placement_key(element, built)
+            hit = self._cached(element, built, full_motion, pk)
             if hit is not None:
                 return hit
-            for F, fm, why in self._failures.get(element, []):
-                if F <= built and fm <= full_motion:
+            for F, fm, why, fpk in self._failures.get(element, []):
+                if F <= built and fm <= full_motion and fpk == pk:
                     self.stats.cache_hits += 1
                     self._reasons[element] = why
                     return None
@@ -78,10 +82,11 @@ class ElementPlanner:
                 cand = next(gen)
             except StopIteration as stop:
                 why = stop.value or "no candidate"
-                self._failures.setdefault(element, []).append((built, full_motion, why))
+                self._failures.setdefault(element, []).append((built, full_motion, why, pk))
                 self._reasons[element] = why
                 return None
         ep = self._element_plan(element, built, full_motion, cand)
+        ep.placement_key = pk
         self._origin[id(ep)] = (key, gen)
         plans = self._plans.setdefault(element, [])
         plans.insert(0, ep)
@@ -108,8 +113,17 @@ class ElementPlanner:
         """Why the last ``plan`` of this element failed ("" if it did not)."""
         return self._reasons.get(element, "")
 
-    def _cached(self, element: int, built: frozenset, full_motion: bool) -> Optional[ElementPlan]:
-        plans = [p for p in self._plans.get(element, []) if p.full_motion >= full_motion]
+    def _placement_key(self, element: int, built: frozenset) -> Optional[bytes]:
+        """Where the element is placed onto ``built`` (None: its design pose, whatever is built)."""
+        ctx = self.ctx
+        if ctx.placement is None:
+            return None
+        starts = [None] + list(ctx.network.bar(element).nodes or ())
+        return b"".join(np.round(ctx.placed(element, built, s), 9).tobytes() for s in starts)
+
+    def _cached(self, element: int, built: frozenset, full_motion: bool, pk: Optional[bytes] = None
+                ) -> Optional[ElementPlan]:
+        plans = [p for p in self._plans.get(element, []) if p.full_motion >= full_motion and p.placement_key == pk]
         deformed = self.collision.deformed
         for p in plans:
             if (built in p.free_in) if deformed else (built <= p.built):

@@ -41,11 +41,14 @@ class MotionPlanner:
     ``kin`` / ``world``: share an existing kinematics / collision world (the caller keeps owning it).
     ``structure``: the design's structural model (``barcli.fea.StructuralModel``); with the request's
     ``deformed_collision`` every scene's built bars stand where its FEA puts them.
+    ``placement(element, built, start_node)`` -> 4x4: where an element is placed onto ``built`` as a
+    rigid motion of its design pose (``barcli.fea.Compensations`` for ``compensate_deflection``;
+    None: the design pose).
     """
 
     def __init__(self, cell: RobotCell, network: BarNetwork, request: Optional[PlanRequest] = None,
                  kin: Optional[RobotKinematics] = None, world: Optional[CollisionWorld] = None, seed: int = 0,
-                 structure=None) -> None:
+                 structure=None, placement=None) -> None:
         self.cell = cell
         self.network = network
         self.request = request or PlanRequest()
@@ -70,7 +73,7 @@ class MotionPlanner:
         self.transit = TransitPlanner(self.kin, self.reach, self.collision, self.stats,
                                       budget=self.request.rrt_time_limit, seed=self.seed)
         ctx = ProcessContext(network, cell, self.request, self.reach, self.collision,
-                             Samplers(network, self.request, cell.tool), self.stats)
+                             Samplers(network, self.request, cell.tool), self.stats, placement=placement)
         self.elements = ElementPlanner(self.process, ctx, self.joint_names)
         self.connector = Connector(self.process, self.transit, self.joint_names, self.elements.reject)
 

@@ -180,7 +180,8 @@ def plan_construction(network: BarNetwork, request: PlanRequest, structure: Stru
                                                         else "failed"),
                 design=design_name, cell=cell_name, process=request.process, tolerance=request.tolerance,
                 heuristic=request.heuristic, seed=request.seed, motion=full_motion, statistics=stats,
-                deformed_collision=bool(request.deformed_collision) if motion is not None else None)
+                deformed_collision=bool(request.deformed_collision) if motion is not None else None,
+                compensate_deflection=bool(request.compensate_deflection) if motion is not None else None)
     if not outcome.found:
         plan.report = failure_report(outcome, motion, c.elements)
         plan.sequence = list(reversed(outcome.deepest_removal_order))

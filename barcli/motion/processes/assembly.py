@@ -47,7 +47,7 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
     """
     req = ctx.request
     bar = ctx.network.bar(element)
-    T_final = bar_frame(bar.axis.start, bar.axis.end)
+    T_final = ctx.placed(element, built) @ bar_frame(bar.axis.start, bar.axis.end)   # design or compensated
     T_tcp = grasp.tcp_pose(T_final)
     held = Held(element, grasp.T_tcp_bar)
     holding = ctx.checker(built, held)

@@ -50,7 +50,9 @@ def candidates(ctx: ProcessContext, element: int, built: frozenset, full_motion:
             key = choice_key(direction, o.away, (o.yaw,))
             if key in rejected:
                 continue
-            path = extrusion_poses(p_from, p_to, R, min(ctx.linear_step, EXTRUDE_STEP))
+            C = ctx.placed(element, built, direction[0] if bar.nodes is not None else None)  # from the start node
+            path = extrusion_poses(C[:3, :3] @ np.asarray(p_from, float) + C[:3, 3],
+                                   C[:3, :3] @ np.asarray(p_to, float) + C[:3, 3], R, min(ctx.linear_step, EXTRUDE_STEP))
             starts, why = reach.free_solutions(path[0], check, ignore=(), limit=1, what="nozzle pose at the start node")
             if not starts:
                 tally.add(why)

@@ -1,5 +1,5 @@
 """Plan Import: a barcli plan -> construction order, partial structure at a step, colours,
-deformation, TCP paths and the robot's joint values at a time (for compas_fab / Robots).
+deformation, fit-up gap per step, TCP paths and the robot's joint values at a time (for compas_fab / Robots).
 
 With Watch on, the file is polled every second and re-read only when it changed (barcli watch
 rewrites it atomically), so feasibility shows while the design is edited.
@@ -43,6 +43,7 @@ Bars = []
 Colours = []
 Current = None
 Deformation = []
+FitUpGap = []
 TCPPaths = []
 JointNames = []
 JointValues = []
@@ -73,6 +74,7 @@ try:
         if k >= 0 and view.element_of_step(k) in view.bar_lines:
             Current = _line(view.bar_lines[view.element_of_step(k)])
         Deformation = view.deformations()
+        FitUpGap = view.fit_up_gaps()
         TCPPaths = [rg.Polyline([_pt(p) for p in pts]) for _, _, _, pts in view.tcp_paths]
         TotalTime = view.total_time
         t = Time if Time is not None else (view.step_time(k)[1] if k >= 0 and view.segments else 0.0)
@@ -84,6 +86,8 @@ try:
             Configuration = type(zero)(values, zero.joint_types, zero.joint_names)
         Info = "{}: {} of {} elements placed, {:.1f} s of motion".format(view.status, len(Built), len(Order),
                                                                          view.total_time)
+        if k >= 0 and FitUpGap and FitUpGap[k] is not None:
+            Info += ", fit-up gap at step {}: {:.3f} mm".format(k + 1, FitUpGap[k] * 1000.0)
         if view.failure_reason:
             component.AddRuntimeMessage(RML.Warning, "no plan: " + view.failure_reason)
         for note in view.notes:
