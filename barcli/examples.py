@@ -353,6 +353,225 @@ def extrusion_frame(side: float = 0.06, storey: float = 0.04, apex: float = 0.03
 
 
 # --------------------------------------------------------------------------------------------
+# synthetic extrusion benchmarks (issue 14): lattices, shells and towers of 100 ... 1000 elements
+# --------------------------------------------------------------------------------------------
+
+# Where the extrusion benchmark cases sit in the IRB 120 extruder cell (bench/cases/cases.json:
+# build_plate_center (0.38, 0, 0), lowest node on the table, reach 0.58 m).
+EXTRUSION_PLATE_CENTER = (0.38, 0.0, 0.0)
+FILAMENT_RADIUS = 0.0015  # 3 mm PLA filament, as the RSS 2020 extrusion benchmarks
+
+
+def _extrusion_network(pts: Sequence[Sequence[float]], elems: Sequence[tuple[int, int]], layers: Sequence[int],
+                       fixed: Sequence[int], radius: float, name: str, generator: str, parameters: dict,
+                       place_at: Optional[Sequence[float]]) -> BarNetwork:
+    """An extrusion frame (metres) from nodes and elements (node pairs, in build order): a ball joint per
+    pair of elements at a node, every element at a ``fixed`` node supported there, placed so its base
+    point (xy centroid, lowest z) lands on ``place_at`` (default: the IRB 120 extruder cell's plate)."""
+    pts = [tuple(float(c) for c in p) for p in pts]
+    nodes = [Node(id=i, point=p) for i, p in enumerate(pts)]
+    bars = [Bar(id=e, axis=Line(start=pts[a], end=pts[b]), radius=radius, section=Section(kind="solid"),
+                material=PLA.id, nodes=(a, b), layer=int(layers[e])) for e, (a, b) in enumerate(elems)]
+    at: dict[int, list[int]] = {}
+    for e, (a, b) in enumerate(elems):
+        at.setdefault(a, []).append(e)
+        at.setdefault(b, []).append(e)
+    joints = [Joint(bars=(i, j), points=(pts[nd], pts[nd]), kind="ball", node=nd)
+              for nd in sorted(at) for i, j in combinations(sorted(at[nd]), 2)]
+    supports = [Support(bar=e, point=pts[nd]) for nd in fixed for e in at.get(nd, ())]
+    net = BarNetwork(name=name, units="m", process="extrusion", materials=[PLA], bars=bars, joints=joints,
+                     supports=supports, nodes=nodes,
+                     meta={"generator": generator, "fixed_nodes": list(fixed), "parameters": parameters})
+    return _rounded(place_network(net, EXTRUSION_PLATE_CENTER if place_at is None else place_at))
+
+
+def lattice_frame(nx: int = 4, ny: int = 4, nz: int = 2, cell: float = 0.03, radius: float = FILAMENT_RADIUS,
+                  place_at: Optional[Sequence[float]] = None, name: Optional[str] = None) -> BarNetwork:
+    """A braced box lattice of ``nx`` x ``ny`` x ``nz`` cubic cells of side ``cell`` (m), printed storey by storey.
+
+    Nodes on the plate are fixed (no element lies on the plate). Storey k (1 ... nz) is, in build
+    order: the verticals from level k-1 to k, one diagonal in every side face of the storey
+    (rising from level k-1, alternating direction like a Warren truss), then the level-k edges
+    and one diagonal in every level-k square. Printable by construction: every element has a node
+    on the plate or one an earlier element of the order reached (a vertical or diagonal rises
+    from level k-1; a level-k edge joins two tops of verticals), so each is printed from a
+    supported node into the air; everything printed before an element lies at or below that
+    element's top, so a nozzle from above, tilted away from the printed neighbours, meets
+    nothing; braced squares keep each partial storey stiff.
+    """
+    def nid(i: int, j: int, k: int) -> int:
+        return (k * (ny + 1) + j) * (nx + 1) + i
+
+    pts = [(i * cell, j * cell, k * cell) for k in range(nz + 1) for j in range(ny + 1) for i in range(nx + 1)]
+    elems: list[tuple[int, int]] = []
+    layers: list[int] = []
+
+    def add(a: int, b: int, layer: int) -> None:
+        elems.append((a, b))
+        layers.append(layer)
+
+    for k in range(1, nz + 1):
+        for j in range(ny + 1):
+            for i in range(nx + 1):
+                add(nid(i, j, k - 1), nid(i, j, k), 2 * k - 2)
+        for j in range(ny + 1):  # x faces (i..i+1 at row j): diagonal up from alternating ends
+            for i in range(nx):
+                lo, hi = (i, i + 1) if (i + j + k) % 2 == 0 else (i + 1, i)
+                add(nid(lo, j, k - 1), nid(hi, j, k), 2 * k - 2)
+        for i in range(nx + 1):  # y faces
+            for j in range(ny):
+                lo, hi = (j, j + 1) if (i + j + k) % 2 == 0 else (j + 1, j)
+                add(nid(i, lo, k - 1), nid(i, hi, k), 2 * k - 2)
+        for j in range(ny + 1):
+            for i in range(nx):
+                add(nid(i, j, k), nid(i + 1, j, k), 2 * k - 1)
+        for i in range(nx + 1):
+            for j in range(ny):
+                add(nid(i, j, k), nid(i, j + 1, k), 2 * k - 1)
+        for j in range(ny):
+            for i in range(nx):
+                a, b = ((nid(i, j, k), nid(i + 1, j + 1, k)) if (i + j) % 2 == 0
+                        else (nid(i + 1, j, k), nid(i, j + 1, k)))
+                add(a, b, 2 * k - 1)
+    fixed = [nid(i, j, 0) for j in range(ny + 1) for i in range(nx + 1)]
+    return _extrusion_network(pts, elems, layers, fixed, radius, name or f"lattice_{nx}x{ny}x{nz}",
+                              "barcli.examples.lattice_frame",
+                              {"nx": nx, "ny": ny, "nz": nz, "cell_m": cell, "radius_m": radius}, place_at)
+
+
+def shell_frame(n_arc: int = 6, n_long: int = 4, span: float = 0.16, rise: float = 0.05, length: float = 0.12,
+                radius: float = FILAMENT_RADIUS, place_at: Optional[Sequence[float]] = None,
+                name: Optional[str] = None) -> BarNetwork:
+    """A triangulated barrel vault (metres): a circular segment of ``span`` and ``rise`` in the x-z plane,
+    ``n_arc`` panels across it (even), ``n_long`` along y over ``length``, one diagonal per panel.
+
+    The nodes of both feet are fixed. Built ring by ring from both feet to the crown: ring r holds
+    the longitudinal edges of arc lines r and n_arc - r (r >= 1), and before them the arc edges and
+    diagonals climbing to those lines. Printable by construction: each arc edge or diagonal rises
+    from a node of the ring below (reached earlier or on the plate) and each longitudinal edge joins
+    two nodes that the climbing elements of its ring reached; every printed element lies lower (nearer
+    a foot) than the ring being printed, so the nozzle, coming from above and tilted outward-up,
+    finds the printed part below and beside it, never above. A low rise keeps the half-vaults
+    printed before the crown closes short and stiff.
+    """
+    if n_arc < 2 or n_arc % 2:
+        raise ValueError("n_arc must be even and at least 2")
+    R = (span * span / 4 + rise * rise) / (2 * rise)
+    half = math.asin(span / (2 * R))
+
+    def arc_point(u: int, v: int) -> tuple[float, float, float]:
+        th = -half + 2 * half * u / n_arc
+        return (R * math.sin(th), length * v / n_long, R * (math.cos(th) - math.cos(half)))
+
+    def nid(u: int, v: int) -> int:
+        return u * (n_long + 1) + v
+
+    pts = [arc_point(u, v) for u in range(n_arc + 1) for v in range(n_long + 1)]
+    elems: list[tuple[int, int]] = []
+    layers: list[int] = []
+    for r in range(1, n_arc // 2 + 1):
+        lines = [(r - 1, r)] + ([(n_arc - r + 1, n_arc - r)] if n_arc - r != r else [(r + 1, r)])
+        for lo, hi in lines:  # climbing from arc line lo to hi
+            for v in range(n_long + 1):
+                elems.append((nid(lo, v), nid(hi, v)))
+                layers.append(2 * r - 2)
+            for v in range(n_long):
+                a, b = (v, v + 1) if (v + lo) % 2 == 0 else (v + 1, v)
+                elems.append((nid(lo, a), nid(hi, b)))
+                layers.append(2 * r - 2)
+        for u in sorted({hi for _, hi in lines}):
+            for v in range(n_long):
+                elems.append((nid(u, v), nid(u, v + 1)))
+                layers.append(2 * r - 1)
+    fixed = [nid(0, v) for v in range(n_long + 1)] + [nid(n_arc, v) for v in range(n_long + 1)]
+    return _extrusion_network(pts, elems, layers, fixed, radius, name or f"shell_{n_arc}x{n_long}",
+                              "barcli.examples.shell_frame",
+                              {"n_arc": n_arc, "n_long": n_long, "span_m": span, "rise_m": rise, "length_m": length,
+                               "radius_m": radius}, place_at)
+
+
+def tower_frame(sides: int = 8, storeys: int = 4, ring_radius: float = 0.05, storey: float = 0.025,
+                radius: float = FILAMENT_RADIUS, place_at: Optional[Sequence[float]] = None,
+                name: Optional[str] = None) -> BarNetwork:
+    """A twisted tube (metres): ``storeys`` antiprism storeys of height ``storey`` over a ring of ``sides``
+    nodes of circumradius ``ring_radius`` on the plate (fixed), each ring turned half a side.
+
+    Storey k: two diagonals from the ring below to each node of ring k, then ring k's edges
+    (3 x sides elements per storey). Printable by construction: a diagonal rises from a node of
+    the ring below (on the plate or reached by storey k - 1) and a ring edge joins two nodes its
+    storey's diagonals reached; everything printed before lies at or below ring k, so a nozzle
+    from above (tilted outward or inward, away from the wall) meets nothing; triangles only, so
+    every partial ring is braced.
+    """
+    pts = []
+    for k in range(storeys + 1):
+        off = math.pi * k / sides
+        pts += [(ring_radius * math.cos(off + 2 * math.pi * s / sides),
+                 ring_radius * math.sin(off + 2 * math.pi * s / sides), storey * k) for s in range(sides)]
+    elems: list[tuple[int, int]] = []
+    layers: list[int] = []
+    for k in range(1, storeys + 1):
+        for s in range(sides):
+            top = k * sides + s
+            elems += [((k - 1) * sides + s, top), ((k - 1) * sides + (s + 1) % sides, top)]
+            layers += [2 * k - 2, 2 * k - 2]
+        for s in range(sides):
+            elems.append((k * sides + s, k * sides + (s + 1) % sides))
+            layers.append(2 * k - 1)
+    return _extrusion_network(pts, elems, layers, list(range(sides)), radius, name or f"tower_{sides}x{storeys}",
+                              "barcli.examples.tower_frame",
+                              {"sides": sides, "storeys": storeys, "ring_radius_m": ring_radius, "storey_m": storey,
+                               "radius_m": radius}, place_at)
+
+
+SYNTHETIC_KINDS = ("lattice", "shell", "tower")
+# the part of the IRB 120 extruder cell the synthetic benchmarks fill (m, about the plate centre): the arm
+# reaches a downward nozzle over x 0.20-0.52, |y| <= 0.2, z 0-0.3; kept inside (x 0.28-0.48) with room to tilt
+SYNTHETIC_EXTENT = (0.2, 0.32, 0.2)
+SYNTHETIC_TOWER_HEIGHT = 0.26  # m: a tower is narrower than the extent, so it may rise higher (reach: 0.3)
+SYNTHETIC_ELEMENT = 0.03  # m, the element (panel, cell) length the generators aim for
+
+
+def synthetic_extrusion(kind: str, n: int) -> BarNetwork:
+    """A synthetic extrusion benchmark of about ``n`` elements (100 ... 1000) within the IRB 120 extruder
+    cell's reach (``SYNTHETIC_EXTENT``): ``lattice`` (braced box lattice), ``shell`` (barrel vault) or
+    ``tower`` (twisted tube). Size grows in plan and height with n; elements are about 3 cm long, shorter
+    where that would leave the extent (the largest shells)."""
+    X, Y, Z = SYNTHETIC_EXTENT
+    h = SYNTHETIC_ELEMENT
+    if kind == "lattice":
+        cands = [(nx, ny, nz) for nx in range(1, int(X / h) + 1) for ny in (nx, nx + 1) if ny * h <= Y
+                 for nz in range(1, min(nx, int(Z / h)) + 1)]
+        # within 10 % of n, the most cube-like (height about half the side); else the closest count
+        nx, ny, nz = min(cands, key=lambda c: (abs(_lattice_count(*c) - n) > 0.1 * n, abs(2 * c[2] - c[0]),
+                                               abs(_lattice_count(*c) - n), c))
+        return lattice_frame(nx, ny, nz, cell=h, name=f"lattice_{n}")
+    if kind == "shell":
+        cands = [(a, b) for a in range(2, 41, 2) for b in range(2, 41) if b <= 2 * a and a <= 2 * b]
+        # within 5 % of n, the longest panels (aspect of the extent); else the closest count
+        a, b = min(cands, key=lambda c: (abs(_shell_count(*c) - n) > 0.05 * n, -round(min(h, X / c[0], Y / c[1]), 5),
+                                         abs(_shell_count(*c) - n), c))
+        p = min(h, X / a, Y / b)
+        return shell_frame(a, b, span=p * a, rise=0.28 * p * a, length=p * b, name=f"shell_{n}")
+    if kind == "tower":
+        edge, storey = 0.025, 0.02
+        cands = [(s, k) for s in range(6, 41) for k in range(1, int(SYNTHETIC_TOWER_HEIGHT / storey + 1e-9) + 1)
+                 if 2 * 0.5 * edge / math.sin(math.pi / s) <= min(X, Y)]
+        s, k = min(cands, key=lambda c: (abs(3 * c[0] * c[1] - n), abs(c[0] - 3 * c[1]), c))
+        return tower_frame(s, k, ring_radius=0.5 * edge / math.sin(math.pi / s), storey=storey, name=f"tower_{n}")
+    raise ValueError(f"unknown synthetic kind {kind!r}; one of {', '.join(SYNTHETIC_KINDS)}")
+
+
+def _lattice_count(nx: int, ny: int, nz: int) -> int:
+    per = (nx + 1) * (ny + 1) + nx * (ny + 1) + ny * (nx + 1) + nx * (ny + 1) + ny * (nx + 1) + nx * ny
+    return nz * per
+
+
+def _shell_count(n_arc: int, n_long: int) -> int:
+    return n_arc * (2 * n_long + 1) + (n_arc - 1) * n_long
+
+
+# --------------------------------------------------------------------------------------------
 
 EXAMPLES = {"tet_arch.json": tet_chain_arch, "extrusion_frame.json": extrusion_frame}
 
