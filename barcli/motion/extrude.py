@@ -122,18 +122,26 @@ def sample_orientations(network: BarNetwork, element: int, built, tool: Optional
     by tilt, and only ``n_hopeless`` of those whose capsules overlap something are kept (the
     capsules are coarse, the collision world decides; for a tool of coaxial cylinders an overlap
     deeper than a bar radius is certain and dropped); without it, by tilt alone.
+    ``OrientationSampler`` gives the same orientations with the clearances cached per element pair.
     """
     cands = fibonacci_cone((0.0, 0.0, 1.0), cone, n_candidates)
-    tilt = np.arccos(np.clip(cands[:, 2], -1.0, 1.0))
     if tool is not None:
         gap = orientation_clearance(network, element, built, cands, tool_capsules(tool), floor_z)
     else:
         gap = np.full(len(cands), np.inf)
+    return _ranked(network, element, built, tool, cands, gap, n_axes, n_yaw, enough, n_hopeless)
+
+
+def _ranked(network: BarNetwork, element: int, built, tool: Optional[Tool], cands: np.ndarray, gap: np.ndarray,
+            n_axes: int, n_yaw: int, enough: float, n_hopeless: int,
+            coaxial: Optional[bool] = None) -> list[ToolOrientation]:
+    """The orientations of ``sample_orientations`` from the candidate axes and their clearances ``gap`` (m)."""
+    tilt = np.arccos(np.clip(cands[:, 2], -1.0, 1.0))
     score = np.minimum(gap, enough)
     order = sorted(range(len(cands)), key=lambda i: (-round(float(score[i]), 6), round(float(tilt[i]), 6), i))
     clear = [i for i in order if gap[i] > 0.0]
     doubtful = [i for i in order if gap[i] <= 0.0]
-    if tool is not None and tool_is_coaxial(tool):
+    if doubtful and tool is not None and (tool_is_coaxial(tool) if coaxial is None else coaxial):
         # the capsules lie inside the tool: a gap below minus the bar radius is a real overlap
         r_max = max((network.bar(j).radius for j in built if j != element), default=0.0)
         doubtful = [i for i in doubtful if gap[i] >= -r_max]
@@ -143,6 +151,80 @@ def sample_orientations(network: BarNetwork, element: int, built, tool: Optional
         for k in range(n_yaw):
             out.append(ToolOrientation(len(out), cands[i], 2.0 * np.pi * k / n_yaw))
     return out
+
+
+class OrientationSampler:
+    """``sample_orientations`` for one design, tool and floor, with what does not depend on the partial
+    structure computed once per element: the candidate axes, the floor clearance, which elements the
+    tool can reach from the element, and the clearance from each of them (kept only where it is below
+    ``enough``, the only part the ranking reads). A query then costs a minimum over the element's
+    built neighbours instead of a capsule-distance pass over every built element; same orientations.
+    """
+
+    def __init__(self, network: BarNetwork, tool: Optional[Tool], floor_z: Optional[float] = None,
+                 n_axes: int = 16, cone: float = np.radians(60.0), n_yaw: int = 4, n_candidates: int = 96,
+                 enough: float = 0.003, n_hopeless: int = 2) -> None:
+        self.network, self.tool, self.floor_z = network, tool, floor_z
+        self.n_axes, self.n_yaw, self.enough, self.n_hopeless = n_axes, n_yaw, enough, n_hopeless
+        self.cands = fibonacci_cone((0.0, 0.0, 1.0), cone, n_candidates)
+        self.capsules = tool_capsules(tool) if tool is not None else np.zeros((0, 3))
+        self.coaxial = tool_is_coaxial(tool) if tool is not None else False
+        self._ids = [b.id for b in network.bars]
+        self._Q0 = np.array([b.axis.start for b in network.bars], dtype=float).reshape(-1, 3)
+        self._Q1 = np.array([b.axis.end for b in network.bars], dtype=float).reshape(-1, 3)
+        self._rr = np.array([b.radius for b in network.bars], dtype=float)
+        self._per_element: dict[int, tuple[np.ndarray, dict[int, np.ndarray]]] = {}
+
+    def _element(self, element: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+        """(floor gap per axis, {neighbour id: its gap per axis, clipped at ``enough``}) of ``element``."""
+        got = self._per_element.get(element)
+        if got is not None:
+            return got
+        n = len(self.cands)
+        caps = self.capsules
+        floor_gap = np.full(n, np.inf)
+        rows: dict[int, np.ndarray] = {}
+        if len(caps):
+            bar = self.network.bar(element)
+            a, b = np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float)
+            tcp = a[None] + (b - a)[None] * np.linspace(0.0, 1.0, 4)[:, None]  # as orientation_clearance
+            axes = self.cands
+            c0 = tcp[None, :, None, :] - axes[:, None, None, :] * caps[None, None, :, 0, None]
+            c1 = tcp[None, :, None, :] - axes[:, None, None, :] * caps[None, None, :, 1, None]
+            reach = float(np.abs(caps[:, :2]).max() + caps[:, 2].max())
+            others = [k for k, i in enumerate(self._ids) if i != element]
+            if others:
+                Q0, Q1, rr = self._Q0[others], self._Q1[others], self._rr[others]
+                near = segment_segment_distances(a[None], b[None], Q0, Q1)[0] <= reach + rr
+                idx = [k for k, keep in zip(others, near) if keep]
+                if idx:
+                    d = segment_segment_distances(c0[..., None, :], c1[..., None, :], self._Q0[idx], self._Q1[idx])[0]
+                    d = d - caps[None, None, :, 2, None] - self._rr[idx]
+                    g = d.min(axis=(1, 2))  # (n, o)
+                    for col, k in enumerate(idx):
+                        if float(g[:, col].min()) < self.enough:
+                            rows[self._ids[k]] = np.minimum(g[:, col], self.enough)
+            if self.floor_z is not None:
+                low = np.minimum(c0[..., 2], c1[..., 2]) - caps[None, None, :, 2] * np.sqrt(
+                    np.clip(1.0 - axes[:, None, None, 2] ** 2, 0.0, 1.0))
+                floor_gap = low.min(axis=(1, 2)) - self.floor_z
+        got = (floor_gap, rows)
+        self._per_element[element] = got
+        return got
+
+    def sample(self, element: int, built) -> list[ToolOrientation]:
+        """The orientations ``sample_orientations(network, element, built, tool, floor_z)`` gives."""
+        if self.tool is None or not len(self.capsules):
+            gap = np.full(len(self.cands), np.inf)
+        else:
+            floor_gap, rows = self._element(element)
+            gap = floor_gap.copy()
+            for j in built:
+                row = rows.get(j)
+                if row is not None and j != element:
+                    np.minimum(gap, row, out=gap)
+        return _ranked(self.network, element, built, self.tool, self.cands, gap, self.n_axes, self.n_yaw,
+                       self.enough, self.n_hopeless, coaxial=self.coaxial)
 
 
 def extrusion_poses(p_from, p_to, R: np.ndarray, step: float = 0.005) -> list[np.ndarray]:

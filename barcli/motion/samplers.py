@@ -1,9 +1,13 @@
-"""Candidate samplers of one design, cached per element: grasps of a bar, place-approach paths among its neighbours."""
+"""Candidate samplers of one design, cached per element: grasps of a bar, place-approach paths among its
+neighbours, nozzle orientations (their clearances cached per element pair)."""
 
 from __future__ import annotations
 
+from typing import Optional
+
 from ..model import BarNetwork, PlanRequest, Tool
 from .approach import ApproachPath, sample_approaches
+from .extrude import OrientationSampler, ToolOrientation
 from .grasps import Grasp, jaw_half_width, sample_grasps
 
 
@@ -18,6 +22,8 @@ class Samplers:
         self.request = request
         self.neighbours: dict[int, set[int]] = network.neighbours()
         self.jaw = jaw_half_width(tool) if tool.kind == "gripper" else 0.0
+        self.tool = tool
+        self._orientations: dict = {}  # floor height -> OrientationSampler
         self._grasps: dict[int, list[Grasp]] = {}
         self._approaches: dict[tuple, list[ApproachPath]] = {}
 
@@ -33,3 +39,10 @@ class Samplers:
         if key not in self._approaches:
             self._approaches[key] = sample_approaches(self.network, element, key[1], self.request.approach_distance)
         return self._approaches[key]
+
+    def orientations(self, element: int, built, floor_z: Optional[float] = None) -> list[ToolOrientation]:
+        """Nozzle orientations of the element with ``built`` standing, most clearance first (``sample_orientations``)."""
+        sampler = self._orientations.get(floor_z)
+        if sampler is None:
+            sampler = self._orientations[floor_z] = OrientationSampler(self.network, self.tool, floor_z)
+        return sampler.sample(element, built)

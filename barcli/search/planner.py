@@ -22,6 +22,7 @@ from .structure import StructureChecker, StructureModel
 MAX_CONNECTION_RETRIES = 50
 # an element that could not be built is retried first only once a bar this close (m) was removed
 NEAR_DISTANCE = 0.25
+NEAR_CHUNK = 20_000  # element pairs compared per numpy pass in near_elements (81 sample pairs each)
 
 
 @dataclass
@@ -53,23 +54,34 @@ class Construction:
 
 
 def near_elements(network: BarNetwork, distance: float) -> dict[int, frozenset]:
-    """For each bar, the bars whose axes pass within ``distance`` (m) of its axis (k-d tree on samples)."""
+    """For each bar, the bars whose axes pass within ``distance`` (m) of its axis: those with a pair of
+    axis samples (9 per axis) within ``distance`` + the sample spacing (so no closer pair is missed).
+
+    Element pairs whose midpoints are close enough are found by a k-d tree, their 81 sample pairs
+    compared in numpy chunks: no Python loop over sample pairs, which grew with the square of
+    the structure's size (6.5 M for a 400-element tower at 0.25 m).
+    """
     from scipy.spatial import cKDTree
 
     ends = network.endpoints()
     ids = [b.id for b in network.bars]
     n_s = 9
     t = np.linspace(0.0, 1.0, n_s)[None, :, None]
-    pts = (ends[:, :1, :] * (1 - t) + ends[:, 1:, :] * t).reshape(-1, 3)  # n_s samples per axis
-    owner = np.repeat(np.arange(len(ids)), n_s)
-    spacing = float(np.max(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1))) / (n_s - 1)
-    tree = cKDTree(pts)
+    samples = ends[:, :1, :] * (1 - t) + ends[:, 1:, :] * t  # (n, n_s, 3)
+    lengths = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1)
+    spacing = float(np.max(lengths)) / (n_s - 1)
+    r = distance + spacing  # closest points lie within spacing/2 of a sample each
+    # every sample lies within half its bar's length of the bar's midpoint: a superset of the pairs
+    pairs = cKDTree(ends.mean(axis=1)).query_pairs(r + float(np.max(lengths)), output_type="ndarray")
+    close = np.zeros(len(pairs), dtype=bool)
+    for k in range(0, len(pairs), NEAR_CHUNK):
+        pk = pairs[k:k + NEAR_CHUNK]
+        d = samples[pk[:, 0]][:, :, None, :] - samples[pk[:, 1]][:, None, :, :]
+        close[k:k + NEAR_CHUNK] = ((d * d).sum(axis=-1) <= r * r).any(axis=(1, 2))
     near: dict[int, set] = {i: set() for i in ids}
-    for a, b in tree.query_pairs(distance + spacing):  # closest points lie within spacing/2 of a sample each
-        i, j = ids[owner[a]], ids[owner[b]]
-        if i != j:
-            near[i].add(j)
-            near[j].add(i)
+    for a, b in pairs[close].tolist():
+        near[ids[a]].add(ids[b])
+        near[ids[b]].add(ids[a])
     return {i: frozenset(v) for i, v in near.items()}
 
 

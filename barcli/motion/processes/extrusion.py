@@ -14,7 +14,7 @@ import numpy as np
 from ..cartesian import linear_poses
 from ..context import ProcessContext
 from ..element_plan import Candidate, choice_key
-from ..extrude import extrusion_poses, sample_orientations
+from ..extrude import extrusion_poses
 from ..motions import Motion
 from ..tally import Tally
 from ..templates import ActionTemplate, Phase
@@ -43,7 +43,7 @@ def candidates(ctx: ProcessContext, element: int, built: frozenset, full_motion:
     check = ctx.checker(built)
     reach = ctx.reach
     tally = Tally()
-    for o in sample_orientations(ctx.network, element, built, ctx.cell.tool, ctx.cell.floor_z)[:MAX_ORIENTATIONS]:
+    for o in ctx.samplers.orientations(element, built, ctx.cell.floor_z)[:MAX_ORIENTATIONS]:
         R = o.rotation()
         lift = np.asarray(o.away) * req.approach_distance
         for (p_from, p_to), direction in ends:
