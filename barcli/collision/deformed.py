@@ -7,8 +7,8 @@ displaced axis end ``b`` and grown by ``grow`` (m) in radius and at each end:
 
     grow = deviation + max(0, (|b - a| - L) / 2) + r sin(tilt)
 
-``deviation``: largest distance of the deformed axis from the chord (41 stations and every mesh
-node); ``tilt``: largest angle between the deformed axis and the chord (a cross-section of radius r
+``deviation``: largest distance of the deformed axis from the chord (``STATIONS`` stations and every
+mesh node); ``tilt``: largest angle between the deformed axis (station to station) and the chord (a cross-section of radius r
 tilted by it reaches r sin(tilt) past its axis point along the chord). Every point of the deformed
 bar lies within r + deviation of the chord line and within L/2 + grow of the chord midpoint along it,
 so the grown cylinder contains the deformed bar (up to the stations' spacing: s^2/8 x curvature,
@@ -31,6 +31,8 @@ import numpy as np
 from ..errors import StructureError
 from ..model import BarNetwork
 
+STATIONS = 41  # displaced axis stations per bar
+
 
 @dataclass(frozen=True)
 class BarPose:
@@ -44,11 +46,10 @@ class BarPose:
 
 
 class DeformedShape(Protocol):
-    """What :meth:`barcli.fea.StructuralModel.deformed` returns (``barcli.fea.DeformedStructure``)."""
+    """What :meth:`barcli.fea.StructuralModel.deformed` returns (``barcli.fea.DeformedStructure``):
+    ``bars`` maps bar id -> an object with ``node_points`` ((n, 3) m, its mesh nodes)."""
 
     bars: Mapping[int, object]
-
-    def chord(self, bar: int): ...
 
     def displacement(self, bar: int, points): ...
 
@@ -59,25 +60,38 @@ class DeformingModel(Protocol):
     def deformed(self, elements) -> DeformedShape: ...
 
 
-def bar_poses(shape: DeformedShape, network: BarNetwork) -> dict[int, BarPose]:
-    """The ``BarPose`` of every bar of a deformed partial structure (see the module doc)."""
+def bar_poses(shape: DeformedShape, network: BarNetwork, stations: int = STATIONS) -> dict[int, BarPose]:
+    """The ``BarPose`` of every bar of a deformed partial structure (see the module doc): per bar one
+    displacement query of its ``stations`` axis stations, mesh nodes and joint contact points."""
     net = network.in_metres()
-    slack: dict[int, dict[int, float]] = {}
+    contacts: dict[int, list[tuple[int, np.ndarray]]] = {}
     for j, jt in enumerate(net.joints):
         for side in (0, 1):
-            b = jt.bars[side]
-            if b in shape.bars:
-                u = np.asarray(shape.displacement(b, np.asarray(jt.points[side], float)), float)
-                slack.setdefault(b, {})[j] = float(np.linalg.norm(u))
+            if jt.bars[side] in shape.bars:
+                contacts.setdefault(jt.bars[side], []).append((j, np.asarray(jt.points[side], float)))
+    t = np.linspace(0.0, 1.0, stations)[:, None]
     out = {}
-    for b in shape.bars:
+    for b, db in shape.bars.items():
         bar = net.bar(b)
-        ch = shape.chord(b)
-        a, e = np.asarray(ch.start, float), np.asarray(ch.end, float)
-        stretch = max(0.0, 0.5 * (float(np.linalg.norm(e - a)) - bar.axis.length))
-        grow = float(ch.deviation) + stretch + bar.radius * float(np.sin(min(float(ch.tilt), np.pi / 2)))
-        out[int(b)] = BarPose(start=a, end=e, grow=grow,
-                              joint_slack={j: s + grow for j, s in slack.get(int(b), {}).items()})
+        p0, p1 = np.asarray(bar.axis.start, float), np.asarray(bar.axis.end, float)
+        own = contacts.get(int(b), [])
+        pts = np.vstack([p0 + t * (p1 - p0), np.asarray(db.node_points, float).reshape(-1, 3)]
+                        + [p[None, :] for _, p in own])
+        u = np.asarray(shape.displacement(b, pts), float)
+        moved = pts + u
+        n_axis = stations + len(db.node_points)
+        axis, curve = moved[:stations], moved[:n_axis]
+        a, e = axis[0], axis[-1]
+        d = e - a
+        Lc = float(np.linalg.norm(d))
+        x = d / Lc
+        s = np.clip((curve - a) @ x, 0.0, Lc)
+        deviation = float(np.linalg.norm(curve - a - np.outer(s, x), axis=1).max())
+        seg = np.diff(axis, axis=0)
+        sin_tilt = float(np.linalg.norm(np.cross(seg / np.linalg.norm(seg, axis=1)[:, None], x), axis=1).max())
+        grow = deviation + max(0.0, 0.5 * (Lc - bar.axis.length)) + bar.radius * sin_tilt
+        slack = {j: float(np.linalg.norm(u[n_axis + k])) + grow for k, (j, _) in enumerate(own)}
+        out[int(b)] = BarPose(start=a, end=e, grow=grow, joint_slack=slack)
     return out
 
 
@@ -97,9 +111,10 @@ class DeformedPoses:
         self.seconds = 0.0
 
     def __call__(self, built) -> Optional[dict[int, BarPose]]:
-        key = frozenset(int(b) for b in built)
-        if key in self._cache:
-            return self._cache[key]
+        key = built if isinstance(built, frozenset) else frozenset(int(b) for b in built)
+        hit = self._cache.get(key, False)
+        if hit is not False:
+            return hit
         t0 = time.perf_counter()
         out: Optional[dict[int, BarPose]] = None
         if key:

@@ -102,6 +102,7 @@ class CollisionWorld:
         self._active: dict[int, tuple[int, ...]] = {}  # built element -> the bodies standing for it now
         self._slack: dict[int, Mapping[int, float]] = {}  # posed body -> joint index -> extra depth (m)
         self._geom_link_cache: Optional[list[int]] = None
+        self._pose_of: dict[int, Optional["BarPose"]] = {}  # built element -> the pose it stands at (None: design)
         self._open()
 
     # -- set-up ---------------------------------------------------------------------------------
@@ -340,8 +341,12 @@ class CollisionWorld:
         for e in self._built - new:
             for b in self._active.pop(e):
                 pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
+            self._pose_of.pop(e, None)
         for e in new:
             p = poses.get(e)
+            if p is not None and self._pose_of.get(e) is p and (len(self._active.get(e, ())) == 2) == design_too:
+                continue                          # the very pose it stands at already
+            self._pose_of[e] = p
             if p is None:
                 bodies: tuple[int, ...] = (self._static[e],)
             else:
