@@ -137,3 +137,47 @@ def test_cli_compensate_flag_sets_the_request(tmp_path):
     assert load_document(out, "Plan").compensate_deflection is True
     assert barcli_main(args + ["-o", str(out)]) == 0
     assert load_document(out, "Plan").compensate_deflection is False
+
+
+def test_extrusion_compensated_print_starts_at_the_displaced_start_node():
+    """A soft two-element cantilever on the desk cell: the second element is printed from where the FEA
+    has moved the first one's free end (or, printed the other way, from its own unmoved far node)."""
+    from barcli.fea import Compensations, StructuralModel
+    from barcli.model import PlanRequest
+    from barcli.motion import MotionPlanner
+
+    c = np.array([0.35, 0.0, 0.0])
+    pts = [c, c + [0.03, 0.0, 0.015], c + [0.06, 0.0, 0.02]]
+    net = BarNetwork.model_validate({
+        "process": "extrusion",
+        "materials": [{"id": "soft", "E": 4.0e7, "G": 1.6e7, "density": 1200.0}],
+        "nodes": [{"id": i, "point": tuple(p)} for i, p in enumerate(pts)],
+        "bars": [{"id": i, "axis": {"start": tuple(pts[i]), "end": tuple(pts[i + 1])}, "radius": 0.00075,
+                  "material": "soft", "nodes": [i, i + 1]} for i in range(2)],
+        "joints": [{"bars": [0, 1], "points": [tuple(pts[1]), tuple(pts[1])], "kind": "ball", "node": 1}],
+        "supports": [{"bar": 0, "point": tuple(pts[0])}],
+    })
+    model = StructuralModel.from_network(net)
+    comp = Compensations(model, net, "extrusion")
+    u1 = model.deformed([0]).node_displacement(1)
+    assert np.linalg.norm(u1) > 2e-4                                  # the soft cantilever's free end sags
+    np.testing.assert_allclose(comp(1, {0}, 1)[:3, 3], u1, atol=1e-15)
+    np.testing.assert_allclose(comp(1, {0}, 2), np.eye(4), atol=1e-15)  # node 2: nothing built there
+    req = PlanRequest(process="extrusion", approach_distance=0.02, retreat_distance=0.02,
+                      compensate_deflection=True)
+    cell = load_cell("abb_irb120_3_58/extruder")
+    seen = set()
+    with MotionPlanner(cell, net, req, structure=model, placement=comp) as mp:   # element 0 where it sagged to
+        for _ in range(8):
+            ep = mp.plan_element(1, frozenset({0}))
+            assert ep is not None, mp.failure_reason(1)
+            a, b = ep.direction
+            ext = [m for m in ep.motions if m.phase == "extrude"][0]
+            shift = comp(1, {0}, a)[:3, 3]
+            np.testing.assert_allclose(mp.kin.fk(ext.start)[:3, 3], pts[a] + shift, atol=1e-7)
+            np.testing.assert_allclose(mp.kin.fk(ext.end)[:3, 3], pts[b] + shift, atol=1e-7)
+            seen.add(a)
+            if 1 in seen:
+                break
+            mp.reject(ep)
+    assert 1 in seen                                                    # printed from the sagged node at least once
