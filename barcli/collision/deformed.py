@@ -43,6 +43,7 @@ class BarPose:
     end: np.ndarray
     grow: float = 0.0
     joint_slack: Mapping[int, float] = field(default_factory=dict)
+    memo: dict = field(default_factory=dict, compare=False, repr=False)   # the world's cached body pose
 
 
 class DeformedShape(Protocol):

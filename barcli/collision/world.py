@@ -380,8 +380,10 @@ class CollisionWorld:
             self._posed[(element, k)] = b
             self._body_element[b] = element
             self._names[(b, -1)] = f"element {element}"
-        pos, orn = pose(bar_frame(p.start, p.end) @ _BAR_TO_CYL)   # design length centred on the chord
-        pb.resetBasePositionAndOrientation(b, pos, orn, physicsClientId=c)
+        at = p.memo.get("pose")
+        if at is None:
+            at = p.memo["pose"] = pose(bar_frame(p.start, p.end) @ _BAR_TO_CYL)   # design length centred on the chord
+        pb.resetBasePositionAndOrientation(b, at[0], at[1], physicsClientId=c)
         return b
 
     @property
