@@ -192,18 +192,29 @@ class OrientationSampler:
             c0 = tcp[None, :, None, :] - axes[:, None, None, :] * caps[None, None, :, 0, None]
             c1 = tcp[None, :, None, :] - axes[:, None, None, :] * caps[None, None, :, 1, None]
             reach = float(np.abs(caps[:, :2]).max() + caps[:, 2].max())
-            others = [k for k, i in enumerate(self._ids) if i != element]
-            if others:
-                Q0, Q1, rr = self._Q0[others], self._Q1[others], self._rr[others]
-                near = segment_segment_distances(a[None], b[None], Q0, Q1)[0] <= reach + rr
-                idx = [k for k, keep in zip(others, near) if keep]
-                if idx:
-                    d = segment_segment_distances(c0[..., None, :], c1[..., None, :], self._Q0[idx], self._Q1[idx])[0]
-                    d = d - caps[None, None, :, 2, None] - self._rr[idx]
-                    g = d.min(axis=(1, 2))  # (n, o)
-                    for col, k in enumerate(idx):
-                        if float(g[:, col].min()) < self.enough:
-                            rows[self._ids[k]] = np.minimum(g[:, col], self.enough)
+            others = np.array([k for k, i in enumerate(self._ids) if i != element], dtype=np.int64)
+            if len(others):
+                dist = segment_segment_distances(a[None], b[None], self._Q0[others], self._Q1[others])[0]
+                near = dist <= reach + self._rr[others]  # as orientation_clearance
+                idx, dist = others[near], dist[near]
+                best: dict[int, np.ndarray] = {}
+                # a capsule lies within max |z| of the TCP path: gap >= dist - max|z| - r_capsule - r_other,
+                # so a capsule whose bound reaches ``enough`` cannot lower the clipped gap and is skipped
+                zmax = np.maximum(np.abs(caps[:, 0]), np.abs(caps[:, 1]))
+                for c in range(len(caps)):
+                    sel = dist - zmax[c] - caps[c, 2] - self._rr[idx] < self.enough
+                    ks = idx[sel]
+                    if not len(ks):
+                        continue
+                    d = segment_segment_distances(c0[:, :, c, None, :], c1[:, :, c, None, :],
+                                                  self._Q0[ks], self._Q1[ks])[0]  # (n, m, o)
+                    g = (d - caps[c, 2] - self._rr[ks]).min(axis=1)  # (n, o)
+                    for col, k in enumerate(ks.tolist()):
+                        prev = best.get(k)
+                        best[k] = g[:, col] if prev is None else np.minimum(prev, g[:, col])
+                for k in sorted(best):
+                    if float(best[k].min()) < self.enough:
+                        rows[self._ids[k]] = np.minimum(best[k], self.enough)
             if self.floor_z is not None:
                 low = np.minimum(c0[..., 2], c1[..., 2]) - caps[None, None, :, 2] * np.sqrt(
                     np.clip(1.0 - axes[:, None, None, 2] ** 2, 0.0, 1.0))
