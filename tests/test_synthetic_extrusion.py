@@ -105,3 +105,33 @@ def test_a_small_tower_is_planned_end_poses_only() -> None:
         nodes = set(net.bar(e).nodes)
         assert nodes & reached
         reached |= nodes
+
+
+def test_bench_scale_plans_a_subset_prints_the_row_and_writes_the_plot(repo_root, tmp_path) -> None:
+    import json
+    import subprocess
+    import sys
+
+    plot, rows = tmp_path / "scale.png", tmp_path / "rows.json"
+    r = subprocess.run([sys.executable, str(repo_root / "bench" / "scale.py"), "--kinds", "tower", "--sizes", "30",
+                        "--no-motion", "--time-limit", "120", "--plot", str(plot), "--json", str(rows)],
+                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    got = json.loads(rows.read_text())["rows"]
+    assert [(x["kind"], x["elements"], x["solved"], x["placed"]) for x in got] == [("tower", 30, True, 30)]
+    assert got[0]["s_per_element"] == pytest.approx(got[0]["time_s"] / 30)
+    assert "| tower | 30 | 30 | yes |" in r.stdout
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("args, word", [(["--sizes", "100,x"], "--sizes"), (["--kinds", "dome"], "dome"),
+                                        (["--plot", "/nonexistent-dir/p.png"], "cannot write"),
+                                        (["--heuristic", "fastest"], "heuristic")])
+def test_bench_scale_refuses_bad_arguments_before_any_work(repo_root, tmp_path, args, word) -> None:
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, str(repo_root / "bench" / "scale.py"), *args], capture_output=True,
+                       text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and word in r.stderr, r.stderr
+    assert not r.stdout.startswith("extrusion at scale")
