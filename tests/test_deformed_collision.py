@@ -105,3 +105,30 @@ def test_barcli_check_own_deformed_bodies_see_the_sagged_tip_too():
         assert not all(world.is_free(q) for q in motion.configs)
         world.set_built([0])                                   # back at the design pose: free again
         assert all(world.is_free(q) for q in motion.configs)
+
+
+def test_barcli_check_finds_the_collision_with_the_sagged_tip_in_a_plan():
+    """A plan whose transfer slides bar 1 2 mm under the undeformed tip: barcli check (its own FEA and
+    bodies) reports the collision with element 0 at that step, whatever the plan says it was made with."""
+    from barcli.export.check import check_plan
+    from barcli.model import Action, Frame, JointTrajectory, JointTrajectoryPoint, Plan, Step
+    from barcli.motion.templates import TEMPLATES  # noqa: F401  (the built-in templates)
+
+    net = cantilever()
+    model = StructuralModel.from_network(net)
+    cell = load_cell("abb_irb4600_40_255_track")
+    with MotionPlanner(cell, net, PlanRequest(deformed_collision=False), structure=model) as mp:
+        motion, T_grasp = slide_under_tip(mp)
+        names = list(mp.joint_names)
+    points = [JointTrajectoryPoint(joint_values=[float(v) for v in q], time_from_start={"secs": k})
+              for k, q in enumerate(motion.configs)]
+    transfer = Action(template="transfer", trajectory=JointTrajectory(joint_names=names, points=points),
+                      grasp=Frame.from_matrix(T_grasp), attached=1, tool_on=True, parameters={"phase": "transfer"})
+    for recorded in (False, True, None):
+        plan = Plan(sequence=[0, 1], tolerance=0.01, deformed_collision=recorded,
+                    steps=[Step(index=0, element=0), Step(index=1, element=1, actions=[transfer])])
+        rep = check_plan(plan, net, cell, deformation=False)
+        hits = [p for p in rep.problems if p.kind == "collision"]
+        assert len(hits) == 1 and hits[0].step == 1 and "held element 1" in hits[0].message \
+            and "element 0" in hits[0].message, [p.line() for p in rep.problems]
+        assert hits[0].time > 0.0                       # not at the start: where the bar reaches the tip
