@@ -14,6 +14,7 @@ errors are :class:`barcli.errors.BarcliError` subclasses.
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence, Union
@@ -113,7 +114,7 @@ def cell_hash(cell: RobotCell) -> str:
     """
     import hashlib
 
-    from .model import Mesh, content_hash
+    from .model import Mesh, to_document
 
     def by_content(path: Optional[str]) -> Optional[str]:
         if path and Path(path).is_absolute() and Path(path).is_file():
@@ -125,8 +126,12 @@ def cell_hash(cell: RobotCell) -> str:
 
     robot = cell.robot.model_copy(update={"urdf": by_content(cell.robot.urdf), "srdf": by_content(cell.robot.srdf)})
     tool = cell.tool.model_copy(update={"collision": [shape(s) for s in cell.tool.collision]})
-    return content_hash(cell.model_copy(update={"robot": robot, "tool": tool,
-                                                "obstacles": [shape(s) for s in cell.obstacles]}))
+    doc = to_document(cell.model_copy(update={"robot": robot, "tool": tool,
+                                              "obstacles": [shape(s) for s in cell.obstacles]}))
+    if doc["data"]["tool"].get("nozzle_tip") is None:  # a field added later: cells without one hash as before
+        doc["data"]["tool"].pop("nozzle_tip", None)
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _is_cell_file(ref: str) -> bool:

@@ -137,7 +137,7 @@ def export_robot_cell(base_plane: PlaneLike = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0),
     cog = [0.0, 0.0, 0.05] if tool_cog is None else [c * s for c in vec(tool_cog)]
     tool_doc = {"kind": tool, "name": tool, "tcp_frame": tcp_frame, "mass": mass, "cog": cog,
                 "collision": [_box(b, s, k, "tool_collision") for k, b in enumerate(tool_collision)],
-                "signal_on": str(signal_on)}
+                "signal_on": str(signal_on), "nozzle_tip": None}
     data = {
         "name": str(name),
         "robot": {"model": robot_model or None, "urdf": urdf, "srdf": None, "base_link": None, "tool0_link": None},

@@ -171,7 +171,7 @@ def _tool(kind: str, scale: str):
                         _cyl("body", (0, 0, 0.1225), 0.03, 0.165),
                         _box("heater", (0, 0, 0.215), (0.03, 0.04, 0.02)),
                         _cyl("cone", (0, 0, 0.2295), 0.004, 0.009),
-                        _cyl("tip", (0, 0, 0.23825), 0.001, 0.0055)])
+                        _cyl("tip", (0, 0, 0.23825), 0.001, 0.0055)], nozzle_tip="tip")
     if kind == "gripper":
         return Tool(kind="gripper", name="desk_gripper", tcp_frame=Frame(point=(0, 0, 0.12)), mass=0.6,
                     cog=(0, 0, 0.04), signal_on="doGripperClose", collision=[
@@ -184,7 +184,7 @@ def _tool(kind: str, scale: str):
                     _cyl("body", (0, 0, 0.033), 0.012, 0.066),
                     _box("heater", (0, 0, 0.072), (0.016, 0.02, 0.012)),
                     _cyl("cone", (0, 0, 0.08125), 0.002, 0.0065),
-                    _cyl("tip", (0, 0, 0.08575), 0.0008, 0.0025)])
+                    _cyl("tip", (0, 0, 0.08575), 0.0008, 0.0025)], nozzle_tip="tip")
 
 
 # the paper's table (coop_assembly robot_setup.py:98-102, utils.py:43-46): x 0.648-3.087, y -5.02..-0.635,

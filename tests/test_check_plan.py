@@ -207,7 +207,8 @@ def test_untimed_plan(planned):
 
 
 def test_collision_with_the_built_structure(planned):
-    """Step k's transit goes through the configuration that placed element k-1: the gripper hits it."""
+    """Step k's transit goes through the configuration that placed element k-1: the gripper comes within the
+    clearance of it on the way there (the first sample that breaks the rule is reported)."""
     plan, net, _ = planned
     _, kin = cell_and_kin()
     k = 3
@@ -221,9 +222,10 @@ def test_collision_with_the_built_structure(planned):
                                            for v in (q[0], q_release, q[-1])]})
     timed = time_trajectory(via, kin)
     rep = _check(_with_action(plan, k, ai, trajectory=timed), net, deformation=False)
-    col = [p for p in rep.problems if p.kind == "collision"]
+    col = [p for p in rep.problems if p.kind in ("collision", "clearance")]
     assert col, [p.line() for p in rep.problems]
-    assert all(p.kind == "collision" for p in rep.problems)  # timing, joins, limits still fine
+    assert all(p.kind in ("collision", "clearance") for p in rep.problems)  # timing, joins, limits still fine
+    assert "phase transit (clear): tool - " in col[0].message
     assert col[0].step == plan.steps[k].index and col[0].action == ai
     assert f"element {prev.element}" in col[0].message
     assert 0 < col[0].time <= timed.points[-1].time_from_start.seconds
@@ -358,7 +360,7 @@ def test_plan_carries_the_tcp_path_of_every_cartesian_action(planned, tmp_path):
             assert len(act.tcp_path) == len(q)
             T = _pybullet_tcp(kin, q)
             assert np.abs(np.asarray(act.tcp_path) - T[:, :3, 3]).max() < 1e-6  # float32 of ~2 m
-            if act.template == "place" and phase == "approach":
+            if act.template == "place" and phase == "insert":
                 approaches += 1
                 G = act.grasp.matrix()  # bar frame in the TCP frame
                 bar = net.bar(step.element)

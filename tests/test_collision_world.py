@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.spatial import Delaunay
 
-from barcli.collision import CollisionWorld
+from barcli.collision import CollisionWorld, Contact
 from barcli.errors import InputError
-from barcli.model import Bar, BarNetwork, Joint, Line, Material, Support, bar_frame
+from barcli.model import Bar, BarNetwork, Joint, Line, Material, Support, bar_frame, segment_segment_distances
 from barcli.robot import RobotKinematics, load_cell
 
 MAT = Material(id="wood", E=10.5e9, G=3.6e9, density=611.8)
@@ -61,10 +61,13 @@ def test_bar_through_link_collides_and_moved_away_is_free(fixed_cell) -> None:
         assert w.is_free(q)
 
 
-def test_joined_bars_may_touch_at_the_joint_but_not_penetrate(fixed_cell) -> None:
+def test_joined_bars_may_touch_at_the_joint_as_designed(fixed_cell) -> None:
+    """A bar at its design pose may overlap a bar it is joined to as much as the design does (the insert
+    rule: design overlap + contact_tolerance); a bar it is not joined to must keep ``clearance`` (1 mm)."""
     r = 0.013
     a = ((1.2, -0.3, 0.8), (1.2, 0.3, 0.8))  # along y
-    for overlap, joined, expect in [(0.0002, True, True), (0.003, True, False), (0.0002, False, False)]:
+    for overlap, joined, expect in [(0.0002, True, True), (0.003, True, True), (0.0002, False, False),
+                                    (-0.0005, False, False), (-0.0015, False, True)]:
         z = 0.8 + 2 * r - overlap
         b = ((1.0, 0.0, z), (1.4, 0.0, z))  # along x, on top of a
         joints = [((0, 1), ((1.2, 0.0, 0.8), (1.2, 0.0, z)))] if joined else []
@@ -72,38 +75,49 @@ def test_joined_bars_may_touch_at_the_joint_but_not_penetrate(fixed_cell) -> Non
             assert w.element_free(1, built=[0]) is expect, (overlap, joined)
             if not expect:
                 assert w.element_collisions(1, built=[0]) == [("element 1", "element 0")]
+        with CollisionWorld(fixed_cell, network([a + (r,), b + (r,)], joints), exact=True) as w:
+            assert w.element_free(1, built=[0]) is expect, (overlap, joined, "exact")
 
 
 def test_held_bar_touch_rule_and_attachment(fixed_cell) -> None:
-    """A held bar at its place touches its joined neighbour (allowed); 3 mm deeper it collides."""
+    """A held bar at its place touches its joined neighbour: allowed only in the insert phase, and no
+    deeper than the design's overlap + 0.05 mm; 0.2 mm deeper, or in any other phase, it breaks the rule."""
+    from barcli.collision import Contact
+
     kin = RobotKinematics.from_cell(fixed_cell)
     r = 0.013
     a = ((1.2, -0.3, 0.8), (1.2, 0.3, 0.8))
     # grasp: bar axis along the TCP x axis, TCP z pointing down onto the bar
     grasp = np.eye(4)
     grasp[:3, :3] = np.diag([1.0, -1.0, -1.0])  # bar frame in the TCP frame
-    for overlap, expect in [(0.0002, True), (0.003, False)]:
-        z = 0.8 + 2 * r - overlap
-        b = ((1.0, 0.0, z), (1.4, 0.0, z))
-        net = network([a + (r,), b + (r,)], [((0, 1), ((1.2, 0.0, 0.8), (1.2, 0.0, z)))])
-        T_bar = bar_frame(*b)
-        T_tcp = T_bar @ np.linalg.inv(grasp)
-        q = kin.ik_closest(T_tcp, np.zeros(6))
-        assert q is not None
-        with CollisionWorld(fixed_cell, net, kinematics=kin) as w:
+    z = 0.8 + 2 * r
+    b = ((1.0, 0.0, z), (1.4, 0.0, z))
+    net = network([a + (r,), b + (r,)], [((0, 1), ((1.2, 0.0, 0.8), (1.2, 0.0, z)))])
+    T_tcp = bar_frame(*b) @ np.linalg.inv(grasp)
+    q = kin.ik_closest(T_tcp, np.zeros(6))
+    assert q is not None
+    for exact in (False, True):
+        with CollisionWorld(fixed_cell, net, kinematics=kin, exact=exact) as w:
             w.set_built([0])
             assert w.is_free(q)  # nothing held: the gripper is above the bars
             w.attach(1, grasp)
-            assert w.is_free(q) is expect
-            if not expect:
-                assert ("held element 1", "element 0") in [tuple(p) for p in w.collisions(q)] or \
-                       ("element 0", "held element 1") in [tuple(p) for p in w.collisions(q)]
+            assert not w.is_free(q)  # a transfer (clear) may not touch even a joined bar
+            assert ("element 0", "held element 1") in [tuple(sorted(p)) for p in w.collisions(q)]
+            w.set_contact(Contact("insert", 1))
+            assert w.is_free(q)
+            for sink, expect in [(0.00004, True), (0.0002, False)]:
+                T_low = T_tcp.copy()
+                T_low[2, 3] -= sink
+                assert w.is_free(kin.ik_closest(T_low, q)) is expect, (sink, exact)
+            w.set_contact(Contact("insert", 0))  # the rule is about the element being inserted
+            assert not w.is_free(q)
+            w.set_contact()
             assert w.is_free(q, ignore_elements=[0])
             # 5 cm lower the held bar is driven through the built one: not allowed even though joined
+            w.set_contact(Contact("insert", 1))
             T_low = T_tcp.copy()
             T_low[2, 3] -= 0.05
-            q_low = kin.ik_closest(T_low, q)
-            assert not w.is_free(q_low)
+            assert not w.is_free(kin.ik_closest(T_low, q))
             w.detach()
             assert w.held is None
 
@@ -182,8 +196,17 @@ def test_persistent_world_agrees_with_fresh_worlds(shared_cases) -> None:
     with CollisionWorld(cell, net, kinematics=kin) as w:
         w.set_built(net.bar_ids)
         a = [w.is_free(q) for q in Q]
-        # every bar at its place is clear of the others (they only touch at joints)
-        assert all(w.element_free(e) for e in net.bar_ids)
+        # every bar at its place keeps the insert rule against the others (they only touch at joints), except
+        # where the design itself puts two bars that are not joined within the 1 mm clearance (27 and 32:
+        # 0.52 mm apart, by the capsule distance of their axes)
+        close = set()
+        for i, x in enumerate(net.bars):
+            for y in net.bars[i + 1:]:
+                gap = float(segment_segment_distances(x.axis.start, x.axis.end, y.axis.start, y.axis.end)[0])
+                if gap - x.radius - y.radius < 0.001 and y.id not in net.neighbours()[x.id]:
+                    close |= {x.id, y.id}
+        assert close == {27, 32}
+        assert {e for e in net.bar_ids if not w.element_free(e)} == close
     b = []
     for q in Q:
         with CollisionWorld(cell, net, kinematics=kin) as f:
@@ -253,8 +276,9 @@ def test_elements_sharing_an_extrusion_node_may_overlap_there_only() -> None:
         Bar(id=2, axis=Line(start=(0.365, -0.01, 0.0), end=(0.365, 0.01, 0.0)), radius=r, material="wood",
             nodes=(3, 4)),
     ], joints=[Joint(bars=(0, 1), points=(n0, n0), kind="ball", node=0)])
-    # elements 1 and 2 rest on the desk: grounded ones may sink in to their axis, others not
-    grounded = net.model_copy(update={"supports": [Support(bar=0, point=n0), Support(bar=2, point=(0.365, 0, 0))]})
+    # elements 0, 1 and 2 rest on the desk: grounded ones may sink in to their axis, others not
+    grounded = net.model_copy(update={"supports": [Support(bar=0, point=n0), Support(bar=1, point=n0),
+                                                   Support(bar=2, point=(0.365, 0, 0))]})
     with CollisionWorld(cell, grounded) as w:
         assert w.element_free(1, built=[0])  # 90 deg at node 0: the cylinders overlap around the node
         assert not w.element_free(2, built=[0])  # crosses element 0 mid-span, no joint
@@ -316,7 +340,9 @@ def test_short_arch_bars_are_reachable_in_the_paper_cell(shared_cases) -> None:
                 w.set_built([])
                 f1 = f1 or any(w.is_free(s) for s in sols)
                 w.set_built([e for e in net.bar_ids if e != b.id])
+                w.set_contact(Contact("insert", b.id))  # at its final pose it may touch its joined bars
                 f2 = f2 or any(w.is_free(s) for s in sols)
+                w.set_contact()
                 if f1 and f2:
                     break
             alone += f1

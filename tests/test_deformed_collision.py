@@ -128,7 +128,8 @@ def test_barcli_check_finds_the_collision_with_the_sagged_tip_in_a_plan():
         plan = Plan(sequence=[0, 1], tolerance=0.01, deformed_collision=recorded,
                     steps=[Step(index=0, element=0), Step(index=1, element=1, actions=[transfer])])
         rep = check_plan(plan, net, cell, deformation=False)
-        hits = [p for p in rep.problems if p.kind == "collision"]
+        # (under the contact rule the bar breaks the 1 mm clearance first, on its way under the tip)
+        hits = [p for p in rep.problems if p.kind in ("collision", "clearance")]
         assert len(hits) == 1 and hits[0].step == 1 and "held element 1" in hits[0].message \
             and "element 0" in hits[0].message, [p.line() for p in rep.problems]
         assert hits[0].time > 0.0                       # not at the start: where the bar reaches the tip

@@ -74,7 +74,8 @@ def _round_trip(shared_cases, tmp_path, cell_file, name, no_motion):
 
 @pytest.fixture(scope="module")
 def planned(shared_cases, tmp_path_factory, cell_file):
-    """Round trips, each planned once for this module: 1_exp_tets with motion, the Short Arch without."""
+    """Round trips, each planned once for this module: 1_exp_tets with motion, the Column without (the
+    Short Arch has two bars 0.52 mm apart without a joint: no plan keeps the 1 mm clearance)."""
     cache = {}
 
     def get(name, no_motion):
@@ -85,7 +86,7 @@ def planned(shared_cases, tmp_path_factory, cell_file):
     return get
 
 
-@pytest.mark.parametrize("name, no_motion", [("1_exp_tets", False), ("SP_arch", True)])
+@pytest.mark.parametrize("name, no_motion", [("1_exp_tets", False), ("SP_column", True)])
 def test_round_trip_same_bars_in_planned_order(planned, name, no_motion):
     case, lines, view, _ = planned(name, no_motion)
     n = len(case["bars"])
@@ -94,7 +95,7 @@ def test_round_trip_same_bars_in_planned_order(planned, name, no_motion):
     assert view.lines_in_order() == [lines[e] for e in view.sequence]
     assert [view.built_after_step(k) for k in range(n)] == [view.sequence[:k + 1] for k in range(n)]
     d = view.deformations()
-    assert all(x is not None and 0 <= x <= 0.005 for x in d)  # the Short Arch's tolerance, 5 mm
+    assert all(x is not None and 0 <= x <= 0.005 for x in d)  # the Column's tolerance, 5 mm
     if no_motion:
         # --no-motion: only the primitives' end poses, untimed; gh_bridge plays them at 1 s per point
         assert view.segments and all(len(seg.times) <= 2 for seg in view.segments)
@@ -130,7 +131,7 @@ def test_plan_import_component_draws_the_tcp_paths_of_a_motion_plan(planned, rhi
 
 
 def test_real_plan_renders_and_exports_3dm(planned, tmp_path, cell_file):
-    """The planned 1_exp_tets as a picture and as a Rhino file; at the end of each place approach
+    """The planned 1_exp_tets as a picture and as a Rhino file; at the end of each place insertion
     the TCP (forward kinematics of the plan's trajectory, in the 3dm) lies on the bar's axis."""
     r3 = pytest.importorskip("rhino3dm")
     import matplotlib.image as mpimg
@@ -154,7 +155,7 @@ def test_real_plan_renders_and_exports_3dm(planned, tmp_path, cell_file):
         layer = f"step {k + 1:03d} (bar {e})"
         objs = [o for o in model.Objects if layers[o.Attributes.LayerIndex] == layer]
         assert [o.Attributes.Name for o in objs if o.Attributes.Name.startswith("bar")] == [f"bar {e}"]
-        places = [o.Geometry for o in objs if o.Attributes.Name == "tcp path place approach"]
+        places = [o.Geometry for o in objs if o.Attributes.Name == "tcp path place insert"]
         assert places, f"no place TCP path in {layer}"
         p, q = (np.asarray(x) for x in lines[e])
         u = (q - p) / np.linalg.norm(q - p)

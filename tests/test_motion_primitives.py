@@ -74,13 +74,20 @@ def test_place_onto_two_bars(assembly):
     assert ep is not None, mp.failure_reason(2)
     _check_plan_motions(mp, ep, built)
     phases = [(a.template, a.parameters["phase"]) for a in ep.actions]
-    assert phases == [("pick", "handover"), ("place", "approach"), ("place", "retreat")]
+    assert phases == [("pick", "handover"), ("place", "approach"), ("place", "insert"), ("place", "retreat")]
     # the hand-over is at home (no pick station) with the gripper closed on the bar
     assert np.allclose(ep.start_conf, mp.home) and ep.actions[0].tool_on and ep.actions[0].attached == 2
-    approach, retreat = ep.motions[1], ep.motions[2]
-    # independent truth by FK: at the end of the approach the held bar is at its final pose
+    approach, insert, retreat = ep.motions[1], ep.motions[2], ep.motions[3]
+    assert np.allclose(approach.end, insert.start)
+    # independent truth by FK: at the end of the insertion the held bar is at its final pose, having
+    # travelled insertion_length from where the insertion starts
     T_final = bar_frame(mp.network.bar(2).axis.start, mp.network.bar(2).axis.end)
-    T_bar = mp.kin.fk(approach.end) @ ep.grasp.T_tcp_bar
+    T_bar = mp.kin.fk(insert.end) @ ep.grasp.T_tcp_bar
+    T_ins = mp.kin.fk(insert.start) @ ep.grasp.T_tcp_bar
+    half = 0.5 * mp.network.bar(2).axis.length
+    ends = [np.array([-half, 0, 0, 1.0]), np.array([half, 0, 0, 1.0])]
+    travel = max(np.linalg.norm((T_ins @ e - T_bar @ e)[:3]) for e in ends)
+    assert travel == pytest.approx(mp.request.insertion_length, abs=1e-6)
     assert np.allclose(T_bar[:3, 3], T_final[:3, 3], atol=1e-7) and rotation_angle(T_bar[:3, :3], T_final[:3, :3]) < 1e-6
     # it starts approach_distance away, along a direction leaving both supports (d . +z > 0)
     T_start = mp.kin.fk(approach.start) @ ep.grasp.T_tcp_bar
@@ -92,7 +99,8 @@ def test_place_onto_two_bars(assembly):
     for q in retreat.configs:
         T = mp.kin.fk(q)
         assert rotation_angle(T[:3, :3], Ta[:3, :3]) < 1e-6
-    assert ep.actions[1].grasp is not None and ep.actions[1].attached == 2 and ep.actions[2].tool_on is False
+    assert ep.actions[1].grasp is not None and ep.actions[1].attached == 2 and ep.actions[2].attached == 2
+    assert ep.actions[3].tool_on is False
 
 
 def test_cache_reuses_a_plan_with_fewer_obstacles(assembly):
@@ -304,7 +312,8 @@ def test_pick_at_a_pick_station(assembly):
         assert ep is not None, sp.failure_reason(2)
         _check_plan_motions(sp, ep, built)
         phases = [(a.template, a.parameters["phase"]) for a in ep.actions]
-        assert phases == [("pick", "approach"), ("pick", "retreat"), ("place", "approach"), ("place", "retreat")]
+        assert phases == [("pick", "approach"), ("pick", "retreat"), ("place", "approach"), ("place", "insert"),
+                          ("place", "retreat")]
         approach, retreat = ep.motions[0], ep.motions[1]
         assert not approach.held and not ep.actions[0].tool_on and ep.actions[1].tool_on and ep.actions[1].attached == 2
         # FK: at the grasp the bar frame (TCP x grasp) is the station frame; approach/retreat are straight lines

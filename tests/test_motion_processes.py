@@ -127,7 +127,7 @@ def test_a_toy_process_plans_a_small_design(place_only):
         for k, (e, acts) in enumerate(zip(seq, c.actions_per_step)):
             names = [a.template for a in acts]
             assert names[0] == "transit" and "pick" not in names and "transfer" not in names
-            assert [a.parameters["phase"] for a in acts if a.template == "place"] == ["approach", "retreat"]
+            assert [a.parameters["phase"] for a in acts if a.template == "place"] == ["approach", "insert", "retreat"]
             for a in acts:  # continuous from home back to home, every action free at double resolution
                 pts = [np.array(p.joint_values) for p in a.trajectory.points]
                 assert np.allclose(pts[0], q, atol=1e-9)
@@ -139,9 +139,9 @@ def test_a_toy_process_plans_a_small_design(place_only):
                 # the declared tool signal of each phase is what was planned
                 assert a.tool_on == TEMPLATES[a.template].phase(a.parameters.get("phase")).tool_on
         assert np.allclose(q, mp.home)
-        # FK: the end of each place approach holds the bar at its final pose
+        # FK: the end of each place insertion holds the bar at its final pose
         for e, ep in c.outcome.element_plans.items():
-            approach = next(m for m in ep.motions if m.phase == "approach")
+            approach = next(m for m in ep.motions if m.phase == "insert")
             T_bar = mp.kin.fk(approach.end) @ ep.grasp_T
             assert np.allclose(T_bar[:3, 3], net.bar(e).axis.midpoint, atol=1e-7)
 
@@ -163,12 +163,12 @@ def test_declared_tool_signals_match_planned_actions():
 # ------------------------------------------------------------------ a plug-in through the whole CLI
 
 def lay_candidates(ctx, element, built, full_motion, rejected):
-    """Suction lay: the bar is on the suction cup at home; it is lowered into its final pose
-    ("descend") and the cup lets go and lifts off ("lift"). The joint paths are the assembly place
+    """Suction lay: the bar is on the suction cup at home; it is lowered towards its final pose
+    ("descend"), seated in its last insertion_length ("seat") and the cup lets go and lifts off ("lift"). The joint paths are the assembly place
     motions' (same geometry, same collision rules), under the toy's own template and phase names."""
     from dataclasses import replace
 
-    renamed = {"approach": "descend", "retreat": "lift"}
+    renamed = {"approach": "descend", "insert": "seat", "retreat": "lift"}
     tally = []
     for g in ctx.samplers.grasps(element)[:16]:
         places = place_candidates(ctx, element, built, g, full_motion, rejected)
@@ -191,8 +191,9 @@ def suction_lay():
     from barcli.search.heuristics import HEURISTICS, register_heuristic
 
     lay = ActionTemplate("lay", holding=True, tool_on=True, parameters=("grasp",), phases=(
-        Phase("descend", tool_on=True, may_touch=("joined bars",), builds=True),
-        Phase("lift", tool_on=False, may_touch=("element at release",))))
+        Phase("descend", tool_on=True),
+        Phase("seat", tool_on=True, may_touch=("joined bars",), builds=True, contact="insert"),
+        Phase("lift", tool_on=False, may_touch=("element at release",), first_contact="release")))
     proc = register_process(Process("suction_lay", ("transit", "lay"), "suction", lay_candidates, templates=(lay,)))
     # built last: the highest elements first removed, from the design alone (the z heuristic's rule)
     register_heuristic("highest_first", lambda ctx: lambda e, state: -float(ctx.network.bar(e).axis.midpoint[2]))
@@ -255,7 +256,7 @@ def test_a_plug_in_process_plans_exports_and_checks_through_the_cli(suction_lay,
     for step in plan["steps"]:
         acts = step["actions"]
         assert {a["template"] for a in acts} == {"transit", "lay"}
-        assert [a["parameters"]["phase"] for a in acts if a["template"] == "lay"] == ["descend", "lift"]
+        assert [a["parameters"]["phase"] for a in acts if a["template"] == "lay"] == ["descend", "seat", "lift"]
         for a in acts:
             declared = TEMPLATES[a["template"]].phase(a["parameters"].get("phase"))
             assert a["tool_on"] == declared.tool_on
@@ -282,12 +283,12 @@ def test_a_plug_in_process_plans_exports_and_checks_through_the_cli(suction_lay,
     for mod in modules:
         lays = [a for a in mod.actions if a.template == "lay"]
         transits = [a for a in mod.actions if a.template == "transit" and len(a.zones) > 1]
-        assert len(lays) == 2 and transits
+        assert len(lays) == 3 and transits
         # zones[0] is where the action starts (the previous one's end), the last one stops ("fine")
         assert all(set(a.zones[1:-1]) == {"z1"} and a.zones[-1] == "fine" for a in lays)  # linear phases
         assert all(set(a.zones[1:-1]) == {"z10"} for a in transits)  # free phases
         # the cup lets go of the held bar after the glue dwell, at the start of the lift
-        assert lays[1].waits == [2.0] and lays[1].signals == [("doSuction", 0)]
+        assert lays[2].waits == [2.0] and lays[2].signals == [("doSuction", 0)]
 
     capsys.readouterr()
     assert main(["check", str(plan_file), "--design", str(design), "--cell", str(cell_file), "--format", "json"]) == 0

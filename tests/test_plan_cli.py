@@ -11,7 +11,7 @@ import pytest
 
 from barcli.cli.main import main
 from barcli.fea import StructuralModel
-from barcli.model import load_document, save_document
+from barcli.model import PlanRequest, load_document, save_document
 
 
 def _case(shared_cases, tmp_path, name):
@@ -66,12 +66,23 @@ def test_plan_extrusion_with_motion_and_check(shared_cases, tmp_path, capsys):
     assert main(["check", str(out), "--design", str(design), "--cell", case.cell]) == 0, capsys.readouterr()
 
 
-def test_no_motion_plan_of_the_short_arch(shared_cases, tmp_path):
+def test_no_motion_plan_of_the_short_arch(shared_cases, tmp_path, capsys):
+    """The Short Arch puts bars 27 and 32 0.52 mm apart without a joint: under the default 1 mm clearance
+    no order can place the second of them, which the plan says at once (names, gap, the clearance that
+    would do); with a request clearance of 0.4 mm it plans."""
     case, design = _case(shared_cases, tmp_path, "SP_arch")
     out = tmp_path / "plan.json"
-    assert main(["plan", str(design), "--cell", case.cell, "-o", str(out), "--no-motion"]) == 0
+    assert main(["plan", str(design), "--cell", case.cell, "-o", str(out), "--no-motion"]) == 1
+    failed = load_document(out, "Plan")
+    assert failed.status == "failed" and set(failed.report.unplaceable_elements) == {"27", "32"}
+    assert "0.520 mm apart" in failed.report.unplaceable_elements["27"]
+    assert "clearance <= 0.000416" in capsys.readouterr().err  # 0.52 mm / 1.25 (the planner's margin)
+    req = tmp_path / "request.json"
+    save_document(PlanRequest(clearance=0.0004), req)
+    assert main(["plan", str(design), "--cell", case.cell, "-o", str(out), "--no-motion", "--request", str(req)]) == 0
     plan = load_document(out, "Plan")
     _assert_sound(plan, case.network, 0.005)
+    assert plan.clearance == 0.0004
     assert not plan.motion and all(a.trajectory is None or len(a.trajectory.points) <= 2
                                    for s in plan.steps for a in s.actions)
 
@@ -112,7 +123,7 @@ def test_ctrl_c_stops_cleanly_and_writes_the_partial_report(shared_cases, tmp_pa
     import signal
     import time
 
-    case, design = _case(shared_cases, tmp_path, "SP_arch")
+    case, design = _case(shared_cases, tmp_path, "SP_column")  # (the Short Arch fails at once: 1 mm clearance)
     out = tmp_path / "plan.json"
     proc = subprocess.Popen([sys.executable, "-m", "barcli", "plan", str(design), "--cell", case.cell, "-o", str(out),
                              "--progress"], stderr=subprocess.PIPE, text=True)

@@ -133,7 +133,7 @@ def test_deepest_sequence_of_a_real_search_is_a_build_order(repo_root):
     from barcli.fea import StructuralModel
 
     design = api.load_design(repo_root / "examples" / "tet_arch.json")
-    tol = 5e-5
+    tol = 6e-5  # tight enough that no order of the whole arch passes, loose enough for a long partial one
     plan = api.plan(design, "abb_irb4600_40_255_track", {"motion": False, "tolerance": tol, "max_backtracks": 30})
     seq = plan.report.deepest_sequence
     assert plan.status == "failed" and len(seq) >= 5

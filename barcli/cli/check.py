@@ -18,8 +18,9 @@ from .argtypes import positive
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("check", help="re-verify a plan independently of the planner",
                        description="Check that every element is built once, primitives join, joint / velocity / "
-                                   "acceleration limits hold, every motion is collision-free (re-checked finer than "
-                                   "the planner, held bar attached) and every partial structure is within the "
+                                   "acceleration limits hold, every motion keeps the contact rule of its phase "
+                                   "(clearance, insertion contact, nozzle tip; re-checked finer than the planner, "
+                                   "exact distances, held bar attached) and every partial structure is within the "
                                    "deformation tolerance.")
     p.add_argument("plan", metavar="PLAN.json")
     p.add_argument("--design", default=None, metavar="DESIGN.json",
@@ -59,6 +60,10 @@ def run(args: argparse.Namespace) -> int:
                   f"{report.max_displacement_near_robot * 1000:.3f} mm at step "
                   f"{report.max_displacement_near_robot_step + 1}, "
                   if report.max_displacement_near_robot is not None else "")
+               + (f"min clearance {report.min_clearance * 1000:.3f} mm at step {report.min_clearance_step + 1} "
+                  f"(rule: {report.contact_rule['clearance'] * 1000:g} mm"
+                  + ("" if report.contact_rule.get("recorded") else ", the default: the plan records none") + "), "
+                  if report.min_clearance is not None else "")
                + f"{report.seconds:.1f} s")
     if report.skipped:
         summary += "; skipped: " + ", ".join(report.skipped)

@@ -10,11 +10,17 @@ with CollisionWorld(cell, network) as world:
 """
 
 from .deformed import BarPose, DeformedPoses, bar_poses
+from .contact import CLEAR, CONTACT_KINDS, Contact, ContactKind, ContactRule, JointContacts
 from .world import (
+    PLANNER_MARGIN,
     DEFAULT_ANGLE_STEP,
     DEFAULT_RESOLUTION,
-    PENETRATION_TOLERANCE,
+    NOZZLE_LINK,
+    TOOL_LINK,
     CollisionWorld,
+    PairDistance,
 )
 
-__all__ = ["BarPose", "CollisionWorld", "DeformedPoses", "bar_poses", "DEFAULT_ANGLE_STEP", "DEFAULT_RESOLUTION", "PENETRATION_TOLERANCE"]
+__all__ = ["BarPose", "CLEAR", "CONTACT_KINDS", "Contact", "ContactKind", "ContactRule", "CollisionWorld",
+           "DEFAULT_ANGLE_STEP", "DEFAULT_RESOLUTION", "DeformedPoses", "JointContacts", "NOZZLE_LINK", "PLANNER_MARGIN",
+           "PairDistance", "TOOL_LINK", "bar_poses"]

@@ -7,25 +7,35 @@ groups and ``setCollisionFilterPair`` (SRDF disabled pairs, geometry-adjacent li
 against the tool that holds it, the robot base against the floor), and static bodies (built bars,
 obstacles, floor) are never tested against each other.
 
-A configuration is in collision when two shapes overlap (Bullet's signed distance < 0). Meshes
-(robot links, tool parts, obstacles) collide as their convex hulls, inflated by PyBullet's 1 mm
-mesh margin: conservative; give a concave obstacle as several convex mesh parts. One
-exception, the "touch by design" rule: a held or probed bar may touch a built bar it is joined to,
-at their joint (contact within ``joint zone`` of the joint's points), no deeper than
-``penetration_tolerance`` (default 1 mm; tangent designs here meet within 0.16 mm of r_i + r_j). Bars
-that share an extrusion node overlap there by construction and may do so anywhere in the node's
-zone, to the sum of their radii. Grounded elements (with a support) may rest on the floor, sunk
-no deeper than their axis (extrusion frames start on the build plate with their axes at z = 0).
+What may touch what is the contact rule of :mod:`barcli.collision.contact` (``set_contact`` names
+the phase's kind): robot, tool and held bar keep ``clearance`` from every built bar, obstacle and
+the floor unless the phase allows a contact by design; robot self-collision is overlap (d < 0).
+Two ways to measure it:
+
+- the planner's (default): built bars, box and cylinder obstacles are inflated by ``clearance`` plus
+  ``PLANNER_MARGIN`` (radius + c, length + 2 c) and the floor raised by it, so Bullet's overlap test (d < 0) means
+  "closer than c" at no extra cost per query (conservative: an inflated cylinder contains every
+  point within c of the bar); mesh obstacles are asked with ``getClosestPoints(distance=c)``;
+- ``exact=True`` (``barcli check``): the true shapes; every static body whose bounding box comes
+  within ``MEASURE_RANGE`` of a moving part's is measured with a fresh ``getClosestPoints``
+  (:meth:`CollisionWorld.distances`), self-collision from the contact points.
+
+Meshes (robot links, tool parts, obstacles) collide as their convex hulls, inflated by PyBullet's
+1 mm mesh margin: conservative; give a concave obstacle as several convex mesh parts. The tool's
+declared nozzle tip (``Tool.nozzle_tip``) is a link of its own (``NOZZLE_LINK``), so a contact says
+whether the tip or the rest of the tool (``TOOL_LINK``) touched.
 
 Built bars stand at their design poses, or where the FEA of the partial structure puts them
 (``set_built(ids, poses)``, :mod:`barcli.collision.deformed`): a grown cylinder on the displaced
-chord, and at its joints the allowed depth grows by the displacement of its contact point.
+chord (inflated like the others), and at its joints the insert rule measures the held bar against
+the displaced chord and allows the displacement of the contact point on top of the design overlap.
 """
 
 from __future__ import annotations
 
 import math
 import tempfile
+from dataclasses import dataclass
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterable, Mapping, Optional, Sequence
@@ -37,6 +47,7 @@ from ..model import BarNetwork, Box, Cylinder, Mesh, RobotCell, bar_frame
 from ..robot import RobotKinematics, cell_srdf_path, parse_srdf_disabled_pairs
 from ..robot.urdf import matrix_to_rpy, resolved_urdf_element
 from .bullet import pb, pose, quiet
+from .contact import CLEAR, Contact, ContactRule, JointContacts, near_unjoined_pairs
 
 if TYPE_CHECKING:
     from .deformed import BarPose
@@ -47,8 +58,16 @@ M_STATIC = G_ROBOT | G_HELD | G_PROBE
 M_HELD = G_ROBOT | G_STATIC
 M_PROBE = G_STATIC
 TOOL_LINK = "tool"
+NOZZLE_LINK = "tool_nozzle_tip"
 WORLD_LINK = "barcli_world"
-PENETRATION_TOLERANCE = 1e-3  # m, joined bars may overlap this much at their joint
+MEASURE_RANGE = 0.01  # m: exact mode reports every pair closer than this (at least 2 x clearance)
+# m: an element being printed stands piece by piece, the pieces printed completely (the one the nozzle is
+# printing is left out: it lies within PIECE_LENGTH behind the TCP, where only the nozzle tip reaches)
+PIECE_LENGTH = 0.002
+# the planner keeps this much more than the clearance (fraction of it) at its samples, so that between
+# them, where barcli check samples, at least the clearance is left (a body passing an edge 1 mm away
+# comes 0.6 mm closer between samples 2.5 mm apart, the planner's fine re-check spacing)
+PLANNER_MARGIN = 0.25
 DEFAULT_RESOLUTION = 0.01  # m of TCP (and held-bar end) travel between checked configurations
 DEFAULT_ANGLE_STEP = math.radians(1.0)  # rad per joint between checked configurations
 FAR = 1.0e4
@@ -83,12 +102,29 @@ class CollisionWorld:
     """
 
     def __init__(self, cell: RobotCell, network: Optional[BarNetwork] = None,
-                 kinematics: Optional[RobotKinematics] = None,
-                 penetration_tolerance: float = PENETRATION_TOLERANCE) -> None:
+                 kinematics: Optional[RobotKinematics] = None, rule: Optional[ContactRule] = None,
+                 exact: bool = False) -> None:
         self.cell = cell
         self.network = network
         self.kin = kinematics or RobotKinematics.from_cell(cell)
-        self.penetration_tolerance = float(penetration_tolerance)
+        self.rule = rule or ContactRule()
+        self.exact = bool(exact)
+        # m added to every static shape: the clearance and a margin for what happens between the samples
+        self.inflate = 0.0 if self.exact else float(self.rule.clearance) * (1.0 + PLANNER_MARGIN)
+        self.measure_range = max(MEASURE_RANGE, 2.0 * self.rule.clearance)
+        self._contact: Contact = CLEAR
+        self._jc: Optional[JointContacts] = JointContacts(network, self.rule) if network is not None else None
+        self._q_all: Optional[np.ndarray] = None  # the configuration set last
+        self._q_tcp: Optional[np.ndarray] = None  # its TCP pose (double precision), when asked for
+        self._pieces: dict[int, list[tuple[int, float, float]]] = {}  # element -> (body, from, to) along its axis
+        self._pieces_on: set[int] = set()
+        self._mesh_static: list[int] = []
+        self._body_element: dict[int, int] = {}
+        self._grounded: set[int] = set()
+        self._aabb: dict[int, tuple] = {}
+        self._boxes_key = None
+        self._chord: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # posed body -> its displaced axis ends (m)
+        self._poses_moved = 0
         self._cid: Optional[int] = None
         self._names: dict[tuple[int, int], str] = {}
         self._built: set[int] = set()
@@ -127,19 +163,30 @@ class CollisionWorld:
             j = ET.SubElement(root, "joint", name=f"{WORLD_LINK}-{self.kin.urdf.root}", type="fixed")
             ET.SubElement(j, "parent", link=WORLD_LINK)
             ET.SubElement(j, "child", link=self.kin.urdf.root)
-        if self.cell.tool.collision:
-            link = ET.SubElement(root, "link", name=TOOL_LINK)
-            for shape in self.cell.tool.collision:
+        for name, shapes in self._tool_parts().items():
+            link = ET.SubElement(root, "link", name=name)
+            for shape in shapes:
                 _shape_xml(ET.SubElement(link, "collision"), shape)
-            j = ET.SubElement(root, "joint", name=f"{tool0}-{TOOL_LINK}", type="fixed")
+            j = ET.SubElement(root, "joint", name=f"{tool0}-{name}", type="fixed")
             ET.SubElement(j, "parent", link=tool0)
-            ET.SubElement(j, "child", link=TOOL_LINK)
+            ET.SubElement(j, "child", link=name)
         for link in root.findall("link"):  # unit inertia: keeps PyBullet quiet, links dynamic
             if link.find("inertial") is None:
                 inert = ET.SubElement(link, "inertial")
                 ET.SubElement(inert, "mass", value="1.0")
                 ET.SubElement(inert, "inertia", ixx="0.01", ixy="0", ixz="0", iyy="0.01", iyz="0", izz="0.01")
         return ET.tostring(root, encoding="unicode")
+
+    def _tool_parts(self) -> dict[str, list]:
+        """Tool links and their shapes: the nozzle tip (if declared) alone, the rest as one link."""
+        tip = self.cell.tool.nozzle_tip
+        rest = [sh for sh in self.cell.tool.collision if tip is None or sh.name != tip]
+        out: dict[str, list] = {}
+        if rest:
+            out[TOOL_LINK] = rest
+        if tip is not None:
+            out[NOZZLE_LINK] = [sh for sh in self.cell.tool.collision if sh.name == tip]
+        return out
 
     def _load_robot(self) -> None:
         c = self._cid
@@ -166,11 +213,11 @@ class CollisionWorld:
             self._names[(self.robot, k)] = name
         # which links carry geometry; geometry-adjacent pairs (skipping empty links) never collide
         has_geom = {name for name, link in self.kin.urdf.links.items() if link.collisions}
-        if self.cell.tool.collision:
-            has_geom.add(TOOL_LINK)
+        tool_parts = list(self._tool_parts())
+        has_geom.update(tool_parts)
         parent = {j.child: j.parent for j in self.kin.urdf.joints.values()}
-        if self.cell.tool.collision:
-            parent[TOOL_LINK] = self.cell.robot.tool0_link or "tool0"
+        for name in tool_parts:
+            parent[name] = self.cell.robot.tool0_link or "tool0"
         disabled: set[tuple[str, str]] = set()
         for link in has_geom:
             p = parent.get(link)
@@ -178,11 +225,15 @@ class CollisionWorld:
                 p = parent.get(p)
             if p is not None:
                 disabled.add(tuple(sorted((link, p))))
+        if len(tool_parts) == 2:  # the parts of one rigid tool never collide with each other
+            disabled.add(tuple(sorted(tool_parts)))
         srdf = cell_srdf_path(self.cell)
         if srdf is not None:
             for a, b in parse_srdf_disabled_pairs(srdf):
-                if a in self._link_index and b in self._link_index:
-                    disabled.add(tuple(sorted((a, b))))
+                for a2, b2 in ((a, b), *(((NOZZLE_LINK, b),) if a == TOOL_LINK else ()),
+                               *(((a, NOZZLE_LINK),) if b == TOOL_LINK else ())):
+                    if a2 in self._link_index and b2 in self._link_index:
+                        disabled.add(tuple(sorted((a2, b2))))
         self.disabled_pairs = sorted(disabled)
         for a, b in self.disabled_pairs:
             pb.setCollisionFilterPair(self.robot, self.robot, self._link_index[a], self._link_index[b], 0,
@@ -196,7 +247,8 @@ class CollisionWorld:
         while link != self.kin.urdf.root:
             self._fixed_links.append(link)
             link = parent[link]
-        self._tool_links = [k for name, k in self._link_index.items() if name == TOOL_LINK]
+        self._tool_links = [k for name, k in self._link_index.items() if name in (TOOL_LINK, NOZZLE_LINK)]
+        self._nozzle_link = self._link_index.get(NOZZLE_LINK)
         if not self._tool_links:  # no tool geometry: the held bar is only excluded against the flange link
             self._tool_links = [self._link_index[self.cell.robot.tool0_link or "tool0"]]
         tool0 = self.cell.robot.tool0_link or "tool0"
@@ -218,12 +270,14 @@ class CollisionWorld:
         return T
 
     def _static_body(self, shape, name: str) -> int:
+        """An obstacle: boxes and cylinders inflated by ``inflate``; meshes as they are (see ``_mesh_static``)."""
         c = self._cid
         T = shape.frame.matrix()
+        k = self.inflate
         if isinstance(shape, Box):
-            sid = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.5 * v for v in shape.size], physicsClientId=c)
+            sid = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.5 * v + k for v in shape.size], physicsClientId=c)
         elif isinstance(shape, Cylinder):
-            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=shape.radius, height=shape.height,
+            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=shape.radius + k, height=shape.height + 2 * k,
                                           physicsClientId=c)
         else:
             assert isinstance(shape, Mesh)
@@ -237,21 +291,25 @@ class CollisionWorld:
                                physicsClientId=c)
         pb.setCollisionFilterGroupMask(b, -1, G_STATIC, M_STATIC, physicsClientId=c)
         self._names[(b, -1)] = name
+        if isinstance(shape, Mesh):
+            self._mesh_static.append(b)
         return b
 
     def _load_obstacles(self) -> None:
         c = self._cid
-        for k, shape in enumerate(self.cell.obstacles):
-            self._static_body(shape, shape.name or f"obstacle {k}")
+        self._obstacle_bodies = [self._static_body(shape, shape.name or f"obstacle {k}")
+                                 for k, shape in enumerate(self.cell.obstacles)]
         self.floor: Optional[int] = None
         if self.cell.floor_z is not None:
             sid = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
             self.floor = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid,
-                                            basePosition=[0, 0, float(self.cell.floor_z)], physicsClientId=c)
+                                            basePosition=[0, 0, float(self.cell.floor_z) + self.inflate],
+                                            physicsClientId=c)
             pb.setCollisionFilterGroupMask(self.floor, -1, G_STATIC, M_STATIC, physicsClientId=c)
             self._names[(self.floor, -1)] = "floor"
             for name in self._fixed_links:
                 pb.setCollisionFilterPair(self.floor, self.robot, -1, self._link_index[name], 0, physicsClientId=c)
+        self._floor_exempt = {self._link_index[name] for name in self._fixed_links}
 
     def _load_bars(self) -> None:
         net = self.network
@@ -259,26 +317,27 @@ class CollisionWorld:
         c = self._cid
         self._bar_T: dict[int, np.ndarray] = {}
         self._bar_shape: dict[int, int] = {}
-        self._neigh = net.neighbours()
-        self._joints: dict[tuple[int, int], list] = {}
         self._joint_index: dict[int, int] = {}  # id(joint) -> its index in network.joints
-        for k, j in enumerate(net.joints):
-            self._joints.setdefault(tuple(sorted(j.bars)), []).append(j)
-            self._joint_index[id(j)] = k
+        self._pair_joints: dict[tuple[int, int], list[int]] = {}  # bar pair -> indices of its joints
+        for j_k, j in enumerate(net.joints):
+            self._joint_index[id(j)] = j_k
+            self._pair_joints.setdefault(tuple(sorted(j.bars)), []).append(j_k)
+        k = self.inflate
         for bar in net.bars:
             T = bar_frame(bar.axis.start, bar.axis.end)
             self._bar_T[bar.id] = T
-            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius, height=bar.axis.length,
-                                          physicsClientId=c)
-            self._bar_shape[bar.id] = sid
+            self._bar_shape[bar.id] = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius,
+                                                              height=bar.axis.length, physicsClientId=c)
+            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + k, height=bar.axis.length + 2 * k,
+                                          physicsClientId=c) if k > 0 else self._bar_shape[bar.id]
             pos, orn = pose(T @ _BAR_TO_CYL)
             b = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=pos, baseOrientation=orn,
                                    physicsClientId=c)
             pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)  # not built yet
             self._static[bar.id] = b
             self._names[(b, -1)] = f"element {bar.id}"
-        self._body_element = {b: e for e, b in self._static.items()}
-        self._grounded = net.grounded_bar_ids()
+        self._body_element.update({b: e for e, b in self._static.items()})
+        self._grounded = set(net.grounded_bar_ids())
 
     def _moving_body(self, element: int) -> int:
         """The dynamic body of an element (held or probed), made on first use, parked far away."""
@@ -371,7 +430,7 @@ class CollisionWorld:
         b = self._posed.get((element, k))
         if b is None:
             bar = self.network.bar(element)
-            g = k * GROW_STEP
+            g = k * GROW_STEP + self.inflate
             sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + g, height=bar.axis.length + 2 * g,
                                           physicsClientId=c)
             b = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=[FAR, FAR, FAR],
@@ -384,6 +443,9 @@ class CollisionWorld:
         if at is None:
             at = p.memo["pose"] = pose(bar_frame(p.start, p.end) @ _BAR_TO_CYL)   # design length centred on the chord
         pb.resetBasePositionAndOrientation(b, at[0], at[1], physicsClientId=c)
+        self._chord[b] = (np.asarray(p.start, dtype=float), np.asarray(p.end, dtype=float))
+        self._aabb.pop(b, None)
+        self._poses_moved += 1
         return b
 
     @property
@@ -417,6 +479,7 @@ class CollisionWorld:
     def _set_q(self, q: Sequence[float]) -> None:
         c = self._cid
         q = [float(v) for v in q]
+        q_all = list(q)
         if len(q) != self.kin.dof:
             raise KinematicsError(f"configuration has {len(q)} values, the cell has {self.kin.dof} joints")
         if self._synth_track:
@@ -426,73 +489,276 @@ class CollisionWorld:
             pb.resetBasePositionAndOrientation(self.robot, pos, orn, physicsClientId=c)
             q = q[1:]
         pb.resetJointStatesMultiDof(self.robot, self._joint_idx, [[v] for v in q], physicsClientId=c)
+        self._q_all = np.asarray(q_all, dtype=float)
+        self._q_tcp = None  # computed when the rule needs it (held-bar depth, printed part)
+        self._update_printed()
         if self._held is not None:
             st = pb.getLinkState(self.robot, self._tool0_idx, computeForwardKinematics=True, physicsClientId=c)
             pos, orn = pb.multiplyTransforms(st[4], st[5], self._held_off[0], self._held_off[1])
             pb.resetBasePositionAndOrientation(self._moving[self._held], pos, orn, physicsClientId=c)
 
-    def _allowed(self, moving_el: int, built_el: int, pa, pb_, depth: float, built_body: Optional[int] = None) -> bool:
-        """The touch-by-design rule for a contact between a moving element and a built one (see module
-        doc); ``built_body``: the built element's body, whose ``joint_slack`` applies when it is posed."""
-        if built_el not in self._neigh.get(moving_el, ()):
-            return False
-        ra = self.network.bar(moving_el).radius
-        rb = self.network.bar(built_el).radius
-        pa = np.asarray(pa)
-        pb_ = np.asarray(pb_)
-        for j in self._joints.get(tuple(sorted((moving_el, built_el))), ()):
-            pts = [np.asarray(p) for p in j.points]
-            if j.node is not None:  # bars sharing an extrusion node overlap there by construction
-                da = self._bar_T[moving_el][:3, 0]
-                db = self._bar_T[built_el][:3, 0]
-                s = float(np.linalg.norm(np.cross(da, db)))
-                zone = (ra + rb) / max(s, 0.1) + (ra + rb)
-                max_depth = ra + rb + self.penetration_tolerance
-            else:
-                zone = 2.0 * (ra + rb) + 2.0 * self.penetration_tolerance
-                max_depth = self.penetration_tolerance
-            # a sagged built bar: its contact point moved (and its body grew) by this much more
-            slack = self._slack.get(built_body) if built_body is not None else None
-            if slack:
-                extra = slack.get(self._joint_index[id(j)], 0.0)
-                max_depth += extra
-                zone += extra
-            if depth <= max_depth and all(min(float(np.linalg.norm(x - p)) for p in pts) <= zone for x in (pa, pb_)):
-                return True
-        return False
+    # -- the contact rule ------------------------------------------------------------------------
+    def set_contact(self, contact: Contact = CLEAR) -> None:
+        """What the next queries may touch by design (``barcli.collision.contact``); CLEAR by default."""
+        if contact.printing_from is not None and contact.element is None:
+            raise KinematicsError("a printing contact names no element")
+        if contact.printing_from is None and self._pieces_on:
+            self._show_pieces(None, 0.0)
+        self._contact = contact
 
-    def _on_floor(self, element: Optional[int], other_body: int, depth: float) -> bool:
-        """A grounded element may rest on the floor, sunk no deeper than its axis (+ tolerance)."""
-        return (element is not None and other_body == self.floor and element in self._grounded
-                and depth <= self.network.bar(element).radius + self.penetration_tolerance)
+    @property
+    def contact(self) -> Contact:
+        return self._contact
+
+    def _element_pieces(self, element: int, start: np.ndarray) -> list[tuple[int, float, float]]:
+        """Static pieces (<= ``PIECE_LENGTH`` long) of an element, numbered from the end nearest ``start``."""
+        key = element if float(np.linalg.norm(np.asarray(self.network.bar(element).axis.start) - start)) <= \
+            float(np.linalg.norm(np.asarray(self.network.bar(element).axis.end) - start)) else -1 - element
+        got = self._pieces.get(key)
+        if got is not None:
+            return got
+        # one element's pieces at a time: every body in the world costs each collision query its
+        # bounding-box update, so the pieces of the element printed before are removed
+        self._show_pieces(None, 0.0)
+        for old in self._pieces.values():
+            for body, _, _ in old:
+                pb.removeBody(body, physicsClientId=self._cid)
+                self._names.pop((body, -1), None)
+                self._body_element.pop(body, None)
+                self._aabb.pop(body, None)
+        self._pieces.clear()
+        bar = self.network.bar(element)
+        p0, p1 = (np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float))
+        if key < 0:
+            p0, p1 = p1, p0
+        L = float(np.linalg.norm(p1 - p0))
+        n = max(1, int(math.ceil(L / PIECE_LENGTH)))
+        k = self.inflate
+        out = []
+        for i in range(n):
+            a, b = L * i / n, L * (i + 1) / n
+            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + k, height=(b - a) + 2 * k,
+                                          physicsClientId=self._cid)
+            T = bar_frame(p0 + (p1 - p0) * (a / L), p0 + (p1 - p0) * (b / L))
+            pos, orn = pose(T @ _BAR_TO_CYL)
+            body = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=pos, baseOrientation=orn,
+                                      physicsClientId=self._cid)
+            pb.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=self._cid)
+            self._names[(body, -1)] = f"element {element}"
+            self._body_element[body] = element
+            out.append((body, a, b))
+        self._pieces[key] = out
+        return out
+
+    def _show_pieces(self, pieces: Optional[list], upto: float) -> None:
+        """Switch on the pieces that end before ``upto`` (m along the print), every other piece off."""
+        want = {b for b, _, e in pieces if e <= upto + 1e-9} if pieces else set()
+        c = self._cid
+        for b in self._pieces_on - want:
+            pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
+        for b in want - self._pieces_on:
+            pb.setCollisionFilterGroupMask(b, -1, G_STATIC, M_STATIC, physicsClientId=c)
+        self._pieces_on = want
+
+    def _update_printed(self) -> None:
+        """The part of the element being printed that stands: from the print's start up to the TCP."""
+        ct = self._contact
+        if ct.printing_from is None:
+            return
+        start = np.asarray(ct.printing_from, dtype=float)
+        bar = self.network.bar(ct.element)
+        p0, p1 = np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float)
+        if np.linalg.norm(p1 - start) < np.linalg.norm(p0 - start):
+            p0, p1 = p1, p0
+        u = (p1 - p0) / np.linalg.norm(p1 - p0)
+        upto = float((self._tcp_pose()[:3, 3] - p0) @ u)
+        self._show_pieces(self._element_pieces(ct.element, start), upto)
+
+    def _tcp_pose(self) -> np.ndarray:
+        """TCP pose (4x4, world) of the configuration set last, by our own FK in double precision."""
+        if self._q_tcp is None:
+            self._q_tcp = self.kin.fk(self._q_all)
+        return self._q_tcp
+
+    def _held_axis(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis ends (m, world) of the held bar at the configuration set last, in double precision."""
+        half = 0.5 * self.network.bar(self._held).axis.length
+        T = self._tcp_pose() @ self._held_T
+        return T[:3, 3] - half * T[:3, 0], T[:3, 3] + half * T[:3, 0]
+
+    def _requirement(self, a: int, la: int, b: int, lb: int, point_b) -> Optional[float]:
+        """The smallest signed distance (m) the rule allows between two bodies' parts, None: any.
+
+        Robot against robot or held bar: 0 (self-collision is overlap); robot, tool or held bar
+        against anything static: ``clearance``, unless the phase's kind allows the contact by design
+        (None) or, in a nozzle phase, asks only that no part but the tip touches anything built (0).
+        """
+        sa, sb = self._is_static(a), self._is_static(b)
+        if not sa and not sb:
+            return 0.0
+        if sa:  # the static body second
+            a, la, b, lb = b, lb, a, la
+        ct = self._contact
+        ea = self._body_element.get(a) if a in self._moving_bodies else None
+        eb = self._body_element.get(b)
+        if ea is not None and ea == eb:  # a held element meeting its own built copy (it is being placed there)
+            return None
+        if ct.kind == "insert" and ea is not None and ea == ct.element:
+            if eb is not None and self._jc.joined(ea, eb):
+                p0, p1 = self._moving_axis(a)
+                chord = self._chord.get(b)  # a sagged built bar: measured on its displaced axis, the
+                slack = 0.0                 # displacement of its contact point allowed on top
+                if chord is not None:
+                    js = self._slack.get(b) or {}
+                    slack = max((js.get(k, 0.0) for k in self._pair_joints.get((min(ea, eb), max(ea, eb)), ())),
+                                default=0.0)
+                if self._jc.depth(ea, p0, p1, eb, chord, slack).allowed(self.rule):
+                    return None
+            elif b == self.floor and ea in self._grounded:
+                p0, p1 = self._moving_axis(a)
+                now, design = self._jc.floor_depth(ea, p0, p1, float(self.cell.floor_z))
+                if now <= design + self.rule.contact_tolerance:
+                    return None
+        elif ct.kind == "release" and a == self.robot and la in self._tool_links and eb is not None \
+                and eb == ct.element:
+            return None
+        elif ct.kind == "nozzle":
+            if a == self.robot and la == self._nozzle_link and eb is not None and ct.element is not None \
+                    and self._jc.at_node(ct.element, eb, np.asarray(point_b)):
+                return None
+            return 0.0  # while printing nothing else touches what is built (issue 13 names no clearance there)
+        return float(self.rule.clearance)
+
+    def _moving_axis(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        e = self._body_element[body]
+        if e == self._held:
+            return self._held_axis()
+        T = self._bar_T[e]  # a probe stands at its design pose
+        half = 0.5 * self.network.bar(e).axis.length
+        return T[:3, 3] - half * T[:3, 0], T[:3, 3] + half * T[:3, 0]
+
+    def _is_static(self, body: int) -> bool:
+        return body != self.robot and body not in self._moving_bodies
 
     def _contacts(self, ignore: Sequence[int], first_only: bool) -> list[tuple[str, str]]:
+        """Pairs that break the rule (planner's mode: inflated statics, so d < 0 means closer than clearance)."""
         c = self._cid
         pb.performCollisionDetection(physicsClientId=c)
         out: list[tuple[str, str]] = []
-        for cp in pb.getContactPoints(physicsClientId=c):
+        points = list(pb.getContactPoints(physicsClientId=c))
+        if self._mesh_static and self.inflate > 0:  # meshes are not inflated: ask how close they are
+            movers = [self.robot] + ([self._moving[self._held]] if self._held is not None else [])
+            for m in self._mesh_static:
+                for r in movers:
+                    points.extend(cp for cp in pb.getClosestPoints(r, m, self.inflate, physicsClientId=c)
+                                  if cp[8] < self.inflate)
+        for cp in points:
             d = cp[8]
-            if d >= 0.0:
-                continue
             a, b = cp[1], cp[2]
-            ea = self._body_element.get(a) if self.network is not None else None
-            eb = self._body_element.get(b) if self.network is not None else None
+            mesh = (a in self._mesh_static or b in self._mesh_static) and self.inflate > 0
+            if d >= (self.inflate if mesh else 0.0):
+                continue
+            ea, eb = self._body_element.get(a), self._body_element.get(b)
             if (ea is not None and ea in ignore) or (eb is not None and eb in ignore):
                 continue
-            if self.floor is not None and (self._on_floor(ea, b, -d) or self._on_floor(eb, a, -d)):
+            static = self._is_static(a) or self._is_static(b)
+            need = self._requirement(a, cp[3], b, cp[4], cp[6] if self._is_static(b) else cp[5])
+            if need is None:
                 continue
-            if ea is not None and eb is not None:
-                if ea == eb:  # a held element meeting its own built copy (it is being placed there)
-                    continue
-                ma, mb = a in self._moving_bodies, b in self._moving_bodies
-                if ma != mb:
-                    mov, stat = (ea, eb) if ma else (eb, ea)
-                    if self._allowed(mov, stat, cp[5], cp[6], -d, b if ma else a):
-                        continue
+            # d is measured to the inflated static (true distance ~ d + inflate), to the true mesh, or
+            # between robot parts; the planner keeps its margin on top of what the rule needs
+            margin = self.inflate - self.rule.clearance
+            if static and not mesh and d >= need - self.rule.clearance:
+                continue
+            if static and mesh and d >= need + margin:
+                continue
+            if not static and d >= need:
+                continue
             out.append((self._name(a, cp[3]), self._name(b, cp[4])))
             if first_only:
                 break
         return out
+
+    def distances(self, q: Sequence[float], ignore_elements: Sequence[int] = ()) -> list["PairDistance"]:
+        """Exact mode: every pair the rule constrains that is closer than ``measure_range``, with its distance.
+
+        Robot self-collision (robot and held bar against robot links) from Bullet's contact points
+        (overlap, d < 0); clearance pairs (a robot link, tool part or the held bar against a built
+        bar, the printed part of an element, an obstacle or the floor) from a fresh
+        ``getClosestPoints`` of every static body whose bounding box comes within ``measure_range``
+        of the moving part's. Sorted, the worst (most below its requirement) first.
+        """
+        if not self.exact:
+            raise KinematicsError("distances() needs a CollisionWorld made with exact=True")
+        self._set_q(q)
+        c = self._cid
+        ign = set(int(e) for e in ignore_elements)
+        out: list[PairDistance] = []
+        pb.performCollisionDetection(physicsClientId=c)
+        seen: set = set()
+        for cp in pb.getContactPoints(physicsClientId=c):
+            a, b = cp[1], cp[2]
+            if cp[8] >= 0.0 or self._is_static(a) or self._is_static(b):
+                continue
+            key = tuple(sorted(((a, cp[3]), (b, cp[4]))))
+            if key in seen:
+                continue
+            seen.add(key)
+            out.append(PairDistance(self._name(a, cp[3]), self._name(b, cp[4]), float(cp[8]), 0.0, "self"))
+        bodies, lo_s, hi_s = self._static_boxes()
+        r = self.measure_range
+        movers = [(self.robot, k) for k in self._geom_links()]
+        if self._held is not None:
+            movers.append((self._moving[self._held], -1))
+        boxes = np.array([sum(pb.getAABB(b, k, physicsClientId=c), ()) for b, k in movers]).reshape(-1, 6)
+        lo_m, hi_m = boxes[:, :3] - r, boxes[:, 3:] + r
+        near = np.all((lo_m[:, None] <= hi_s[None]) & (lo_s[None] <= hi_m[:, None]), axis=2)  # (movers, statics)
+        if self.floor is not None:
+            near_floor = lo_m[:, 2] <= float(self.cell.floor_z)
+        for mover_is_held in (False, True):
+            rows = [i for i, (b, _) in enumerate(movers) if (b != self.robot) == mover_is_held]
+            if not rows:
+                continue
+            body = movers[rows[0]][0]
+            links = {movers[i][1] for i in rows}
+            others = {int(bodies[j]) for j in np.nonzero(near[rows].any(axis=0))[0]}
+            if self.floor is not None and near_floor[rows].any():
+                others.add(self.floor)
+            for o in sorted(others):
+                e = self._body_element.get(o)
+                if e is not None and e in ign:
+                    continue
+                best: dict[int, tuple] = {}
+                for cp in pb.getClosestPoints(body, o, r, physicsClientId=c):
+                    la = cp[3]
+                    if la not in links or (o == self.floor and body == self.robot and la in self._floor_exempt):
+                        continue
+                    if la not in best or cp[8] < best[la][8]:
+                        best[la] = cp
+                for la, cp in sorted(best.items()):
+                    need = self._requirement(body, la, o, -1, cp[6])
+                    if need is None:
+                        continue
+                    out.append(PairDistance(self._name(body, la), self._name(o, -1), float(cp[8]), need,
+                                            "clearance" if need > 0 else "touch"))
+        out.sort(key=lambda p: (p.distance - p.required, p.a, p.b))
+        return out
+
+    def _static_boxes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Static bodies standing now (built bars, the printed part of an element, obstacles; not the floor)
+        and their bounding boxes (they never move), for the exact mode's broadphase."""
+        key = (frozenset(b for e in self._built for b in self._active.get(e, ())), frozenset(self._pieces_on),
+               self._poses_moved)
+        if self._boxes_key != key:
+            bodies = sorted({b for e in self._built for b in self._active.get(e, ())} | set(self._pieces_on)
+                            | set(self._obstacle_bodies))
+            for b in bodies:
+                if b not in self._aabb:
+                    self._aabb[b] = sum(pb.getAABB(b, -1, physicsClientId=self._cid), ())
+            A = np.array([self._aabb[b] for b in bodies], dtype=float).reshape(-1, 6)
+            self._boxes = (np.array(bodies, dtype=int), A[:, :3], A[:, 3:])
+            self._boxes_key = key
+        return self._boxes
 
     def _name(self, body: int, link: int) -> str:
         n = self._names.get((body, link))
@@ -502,12 +768,16 @@ class CollisionWorld:
         return n or f"body {body} link {link}"
 
     def is_free(self, q: Sequence[float], ignore_elements: Sequence[int] = ()) -> bool:
-        """Is ``q`` collision-free (robot self-collision, tool, held bar vs built bars, obstacles, floor)?"""
+        """Does ``q`` keep the contact rule (robot self-collision, tool and held bar vs built bars, obstacles, floor)?"""
+        if self.exact:
+            return not any(p.violates for p in self.distances(q, ignore_elements))
         self._set_q(q)
         return not self._contacts(tuple(ignore_elements), True)
 
     def collisions(self, q: Sequence[float], ignore_elements: Sequence[int] = ()) -> list[tuple[str, str]]:
-        """Colliding pairs at ``q`` by name, e.g. ``("link_4", "element 12")``, sorted, unique."""
+        """Pairs breaking the rule at ``q`` by name, e.g. ``("link_4", "element 12")``, sorted, unique."""
+        if self.exact:
+            return sorted({(p.a, p.b) for p in self.distances(q, ignore_elements) if p.violates})
         self._set_q(q)
         return sorted(set(tuple(p) for p in self._contacts(tuple(ignore_elements), False)))
 
@@ -594,10 +864,37 @@ class CollisionWorld:
                 return False
         return True
 
+    def design_conflicts(self) -> list[tuple[int, int, float]]:
+        """Pairs of bars that are not joined but that the design itself puts closer than ``clearance``
+        (the planner's world: than its inflation, clearance + margin): (a, b, gap m) by the exact distance
+        of their cylinders, a < b. The one of each pair placed second can never keep the rule at its own
+        final pose."""
+        c = self._cid
+        limit = self.rule.clearance if self.exact else self.inflate
+        out = []
+        for a, b, _ in near_unjoined_pairs(self.network, ContactRule(limit)):
+            bodies = []
+            for e in (a, b):
+                bodies.append(pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=self._bar_shape[e],
+                                                 basePosition=pose(self._bar_T[e] @ _BAR_TO_CYL)[0],
+                                                 baseOrientation=pose(self._bar_T[e] @ _BAR_TO_CYL)[1],
+                                                 physicsClientId=c))
+                pb.setCollisionFilterGroupMask(bodies[-1], -1, 0, 0, physicsClientId=c)
+            try:
+                cps = pb.getClosestPoints(bodies[0], bodies[1], limit, physicsClientId=c)
+            finally:
+                for body in bodies:
+                    pb.removeBody(body, physicsClientId=c)
+            gap = min((float(p[8]) for p in cps), default=None)
+            if gap is not None and gap < limit:
+                out.append((a, b, gap))
+        return out
+
     def element_free(self, element_id: int, built: Optional[Iterable[int]] = None,
                      ignore_elements: Sequence[int] = ()) -> bool:
-        """Is element ``element_id`` at its place in the structure clear of the built bars (``built``, or
-        the current partial structure), obstacles and floor? Joined bars may touch at their joint.
+        """Does element ``element_id`` at its place in the structure keep the insert rule against the built
+        bars (``built``, or the current partial structure), obstacles and floor: joined bars touching at
+        their joint no deeper than the design's overlap + tolerance, everything else ``clearance`` away?
         The world's own partial structure (``set_built``) is left unchanged."""
         return not self.element_collisions(element_id, built, ignore_elements, first_only=True)
 
@@ -622,23 +919,29 @@ class CollisionWorld:
         pos, orn = pose(self._bar_T[e] @ _BAR_TO_CYL)
         pb.resetBasePositionAndOrientation(b, pos, orn, physicsClientId=c)
         pb.setCollisionFilterGroupMask(b, -1, G_PROBE, M_PROBE, physicsClientId=c)
+        contact, self._contact = self._contact, Contact("insert", e)
         try:
-            pb.performCollisionDetection(physicsClientId=c)
             out = []
-            for cp in pb.getContactPoints(bodyA=b, physicsClientId=c):
-                if cp[8] >= 0.0:
-                    continue
+            if self.exact:  # every standing body, measured afresh
+                others = sorted({self._static[x] for x in want} | set(self._obstacle_bodies)
+                                | ({self.floor} if self.floor is not None else set()))
+                points = [min(cps, key=lambda p: p[8]) for o in others
+                          if (cps := pb.getClosestPoints(b, o, self.measure_range, physicsClientId=c))]
+            else:
+                pb.performCollisionDetection(physicsClientId=c)
+                points = [cp for cp in pb.getContactPoints(bodyA=b, physicsClientId=c) if cp[8] < 0.0]
+            for cp in points:
                 other = self._body_element.get(cp[2])
                 if other is not None and (other in ignore_elements or other not in want):
                     continue
-                if other is not None and self._allowed(e, other, cp[5], cp[6], -cp[8], cp[2]):
-                    continue
-                if self._on_floor(e, cp[2], -cp[8]):
+                need = self._requirement(b, -1, cp[2], cp[4], cp[6])
+                if need is None or (self.exact and cp[8] >= need):
                     continue
                 out.append((f"element {e}", self._name(cp[2], cp[4])))
                 if first_only:
                     break
         finally:
+            self._contact = contact
             pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
             pb.resetBasePositionAndOrientation(b, [FAR, FAR, FAR], [0, 0, 0, 1], physicsClientId=c)
             for x in extra:  # the world's partial structure is left as it was
@@ -647,6 +950,24 @@ class CollisionWorld:
                 for x in self._active[e]:
                     pb.setCollisionFilterGroupMask(x, -1, G_STATIC, M_STATIC, physicsClientId=c)
         return sorted(set(out))
+
+
+@dataclass(frozen=True)
+class PairDistance:
+    """Two bodies (by name) the rule constrains, their signed distance (m, < 0 overlapping) and the
+    smallest distance the rule allows them (m): ``kind`` "self" (robot self-collision, 0),
+    "clearance" (robot, tool or held bar against something built) or "touch" (a nozzle phase: a tool
+    part other than the tip, or the robot, against an element, obstacle or the floor: no contact, 0)."""
+
+    a: str
+    b: str
+    distance: float
+    required: float
+    kind: str
+
+    @property
+    def violates(self) -> bool:
+        return self.distance < self.required
 
 
 def _bisection_order(n: int) -> list[int]:

@@ -17,15 +17,18 @@ steps from 1, as a person does):
   node to node. Template and phase properties are the processes' declarations
   (:mod:`barcli.export.phases`), never tests of their names;
 - **TCP paths**: a stored ``Action.tcp_path`` is the TCP (our FK) of every point of its trajectory;
-- **collisions**: every configuration and every segment between consecutive ones, re-checked at
-  ``resolution`` (default 5 mm of TCP / held-bar travel and 0.5 deg per joint, twice as fine as
-  the planner's 1 cm / 1 deg), with the held bar attached, the partial structure built (plus the
-  element itself once it is placed: released, or built by a phase (``Phase.builds``); ignored only
-  at the first configuration and segment after that, where the tool opens around it or leaves it,
-  and only in a phase that declares it may touch the "element at release"), every built bar where
-  our own FEA of that partial structure puts it (:func:`deformed_poses`: a cylinder on its displaced
-  chord grown to contain the bent bar, 81 stations; a plan that says it was made with
-  ``deformed_collision`` off is checked at the design poses as well);
+- **collisions** and **clearance**: every configuration and every segment between consecutive ones,
+  re-checked at ``resolution`` (default 5 mm of TCP / held-bar travel and 0.5 deg per joint, twice
+  as fine as the planner's 1 cm / 1 deg), with the held bar attached, the partial structure built
+  (plus the element itself once it is placed, and the part of an extruded element printed so far),
+  against the contact rule of each action's phase (``barcli.collision.contact``: the kind its
+  template's ``Phase`` declares; the ``clearance``, ``insertion_length`` and ``contact_tolerance``
+  the plan records, the defaults for a plan that records none). Distances are measured exactly, on
+  the true shapes (``CollisionWorld(exact=True)``: fresh closest points of every pair within 10 mm),
+  not by the planner's inflated shapes; the smallest clearance of every step is reported;
+  every built bar where our own FEA of that partial structure puts it (:func:`deformed_poses`: a
+  cylinder on its displaced chord grown to contain the bent bar, 81 stations; a plan that says it
+  was made with ``deformed_collision`` off is checked at the design poses as well);
 - **deformation**: every partial structure re-analysed by the FEA, max translation within the
   tolerance (``--tolerance`` or the plan's ``tolerance``);
 - **fit-up**: every step's fit-up gap (:mod:`barcli.fea.fitup`) recomputed with our own structural
@@ -63,7 +66,8 @@ DEFORMED_STATIONS = 81  # displaced axis stations per bar of our deformed collis
 class Problem:
     """One reason a plan is not sound."""
 
-    # sequence | join | limits | velocity | acceleration | timing | grasp | tcp path | collision | deformation | fit-up
+    # sequence | join | limits | velocity | acceleration | timing | grasp | tcp path | collision | clearance
+    # | deformation | fit-up
     kind: str
     message: str
     step: Optional[int] = None  # Step.index (0-based); printed 1-based
@@ -96,6 +100,11 @@ class CheckReport:
     max_deformation: float = 0.0
     max_deformation_step: Optional[int] = None
     fit_up_gaps: list[dict] = field(default_factory=list)   # per step: step, element, fit_up_gap_m, recorded_m
+    # per step: step, element, min_clearance_m (None: nothing within the measuring range), bodies, phase
+    clearances: list[dict] = field(default_factory=list)
+    min_clearance: Optional[float] = None                   # m, over every step
+    min_clearance_step: Optional[int] = None
+    contact_rule: dict = field(default_factory=dict)        # the rule checked: clearance, insertion_length, ...
     max_fit_up_gap: Optional[float] = None                    # m
     max_fit_up_gap_step: Optional[int] = None
     near_robot: list[dict] = field(default_factory=list)     # per step: step, element, max_displacement_near_robot_m, recorded_m
@@ -120,6 +129,8 @@ class CheckReport:
                 "max_displacement_near_robot": self.max_displacement_near_robot,
                 "max_displacement_near_robot_step": self.max_displacement_near_robot_step,
                 "near_robot": self.near_robot,
+                "min_clearance": self.min_clearance, "min_clearance_step": self.min_clearance_step,
+                "clearances": self.clearances, "contact_rule": self.contact_rule,
                 "seconds": self.seconds, "skipped": self.skipped}
 
 
@@ -167,10 +178,6 @@ def _placed_before(step, ai: int, phases: list) -> bool:
     if step.actions[ai].attached == step.element:
         return False
     return any(prev.attached == step.element or phases[k].builds for k, prev in enumerate(step.actions[:ai]))
-
-
-def _first_after_release(step, ai: int, phases: list) -> bool:
-    return _placed_before(step, ai, phases) and not (ai > 0 and _placed_before(step, ai - 1, phases))
 
 
 def _step_phases(step) -> list:
@@ -388,22 +395,42 @@ def deformed_poses(model, network: BarNetwork, built, stations: int = DEFORMED_S
     return out
 
 
+def _phase_contacts(act, ph, element: int, network: BarNetwork):
+    """(phase name, its Contact, the Contact of its first configuration and segment) of an action whose
+    declared phase is ``ph`` (``barcli.motion.templates.Phase``: ``contact``, ``first_contact``)."""
+    from ..collision import Contact
+
+    printing = None
+    if ph.contact == "nozzle" and ph.builds and act.direction is not None:  # the part printed so far stands
+        nodes = {n.id: n.point for n in network.nodes}
+        bar = network.bar(element)
+        a = act.direction[0]
+        start = nodes.get(a, bar.axis.start if a == 0 else bar.axis.end)
+        printing = tuple(float(v) for v in start)
+    contact = Contact(ph.contact, None if ph.contact == "clear" else element, printing)
+    first = contact if ph.first_contact is None else Contact(ph.first_contact, element)
+    return ph.name, contact, first
+
+
 def check_collisions(plan: Plan, network: BarNetwork, cell: RobotCell, kin, configs, report: CheckReport,
                      resolution: float = DEFAULT_RESOLUTION, angle_step: float = DEFAULT_ANGLE_STEP,
                      progress: Optional[Callable[[int, int], None]] = None, deformed: bool = True) -> None:
-    """Re-check every configuration and segment at ``resolution`` with our own rules (see module doc);
-    ``deformed``: built bars where our FEA of each partial structure puts them."""
-    from ..collision import CollisionWorld
+    """Re-check every configuration and segment at ``resolution`` against the contact rule (see module
+    doc); ``deformed``: built bars where our FEA of each partial structure puts them."""
+    from ..collision import ContactRule, CollisionWorld
     from ..fea import StructuralModel
 
+    rule = ContactRule.of(plan)
+    report.contact_rule = {**rule.as_dict(), "recorded": plan.clearance is not None}
     ids = set(network.bar_ids)
     built: list[int] = []
     model = StructuralModel.from_network(network) if deformed else None
     poses: dict[frozenset, Optional[dict]] = {}
     design_too = plan.deformed_collision is False
-    with CollisionWorld(cell, network, kinematics=kin) as world:
+    with CollisionWorld(cell, network, kinematics=kin, rule=rule, exact=True) as world:
         for si, step in enumerate(plan.steps):
             phases = _step_phases(step)
+            low = _StepClearance()
             for ai, act in enumerate(step.actions):
                 if (step.index, ai) not in configs:
                     continue
@@ -426,19 +453,25 @@ def check_collisions(plan: Plan, network: BarNetwork, cell: RobotCell, kin, conf
                     world.attach(act.attached, act.grasp.matrix())
                 else:
                     world.detach()
-                # the tool may touch the element where it lets go of it / leaves it, if the phase says so
-                first_ignore = (step.element,) if placed and _first_after_release(step, ai, phases) \
-                    and "element at release" in phases[ai].may_touch else ()
-                hit = _first_collision(world, q, t, first_ignore, resolution, angle_step, report)
+                if step.element not in ids:
+                    continue
+                phase, contact, first = _phase_contacts(act, phases[ai], step.element, network)
+                hit = _first_violation(world, q, t, contact, first, resolution, angle_step, report, low, phase)
                 if hit is not None:
-                    when, pairs = hit
-                    names = "; ".join(f"{a} - {b}" for a, b in pairs) or "unnamed bodies"
-                    report.problems.append(Problem("collision", names, time=when, **ctx))
+                    when, pair, kind_of = hit
+                    report.problems.append(Problem("collision" if pair.kind == "self" or pair.distance < 0 else
+                                                   "clearance", _violation_text(phase, kind_of, pair, rule),
+                                                   time=when, **ctx))
             if step.element in ids:
                 built.append(step.element)
+                report.clearances.append({"step": step.index, "element": step.element,
+                                          "min_clearance_m": low.distance, "bodies": low.bodies, "phase": low.phase})
+                if low.distance is not None and (report.min_clearance is None or low.distance < report.min_clearance):
+                    report.min_clearance, report.min_clearance_step = low.distance, step.index
             if progress:
                 progress(si + 1, len(plan.steps))
         world.detach()
+        world.set_contact()
 
         def pose_of(key: frozenset) -> Optional[dict]:
             if key not in poses:
@@ -463,26 +496,60 @@ def _near_robot(plan: Plan, network: BarNetwork, world, kin, model, resolution: 
             report.max_displacement_near_robot, report.max_displacement_near_robot_step = v, step.index
 
 
-def _first_collision(world, q: np.ndarray, t: np.ndarray, first_ignore: tuple, resolution: float,
-                     angle_step: float, report: CheckReport):
-    """(time, pairs) of the earliest colliding sample along the trajectory, or None."""
+@dataclass
+class _StepClearance:
+    """The smallest clearance (m) measured in one step, between which bodies, in which phase."""
+
+    distance: Optional[float] = None
+    bodies: Optional[list[str]] = None
+    phase: Optional[str] = None
+
+    def add(self, pairs, phase: str) -> None:
+        for p in pairs:
+            if p.kind != "self" and (self.distance is None or p.distance < self.distance):
+                self.distance, self.bodies, self.phase = p.distance, [p.a, p.b], phase
+
+
+def _violation_text(phase: str, kind: str, pair, rule) -> str:
+    """One line naming the phase and its contact kind, the bodies and how deep or how close."""
+    if pair.distance < 0:
+        how = f"{-pair.distance * 1000:.4f} mm deep"
+    else:
+        how = f"{pair.distance * 1000:.4f} mm apart"
+    need = "no overlap" if pair.kind == "self" else "no contact" if pair.kind == "touch" else \
+        f"clearance {pair.required * 1000:.3f} mm"
+    return f"phase {phase} ({kind}): {pair.a} - {pair.b} {how} ({need})"
+
+
+def _first_violation(world, q: np.ndarray, t: np.ndarray, contact, first, resolution: float, angle_step: float,
+                     report: CheckReport, low: _StepClearance, phase: str):
+    """(time, worst pair, contact kind) of the earliest sample along the trajectory that breaks the
+    rule, or None; every sample's clearances go into ``low``."""
     n = len(q)
+
+    def at(qs, ct):
+        world.set_contact(ct)
+        pairs = world.distances(qs)
+        low.add(pairs, phase)
+        bad = [p for p in pairs if p.violates]
+        return bad[0] if bad else None
+
     for k in range(n):
-        ign = first_ignore if k == 0 else ()
+        ct = first if k == 0 else contact
         report.configurations_checked += 1
-        if not world.is_free(q[k], ign):
-            return float(t[k]), world.collisions(q[k], ign)
+        bad = at(q[k], ct)
+        if bad is not None:
+            return float(t[k]), bad, ct.kind
         if k == n - 1:
             break
-        ign = first_ignore if k == 0 else ()
         steps = world.segment_steps(q[k], q[k + 1], resolution, angle_step)
         report.segments_checked += 1
         for j in range(1, steps):
             s = j / steps
-            qs = q[k] + (q[k + 1] - q[k]) * s
             report.configurations_checked += 1
-            if not world.is_free(qs, ign):
-                return float(t[k] + s * (t[k + 1] - t[k])), world.collisions(qs, ign)
+            bad = at(q[k] + (q[k + 1] - q[k]) * s, ct)
+            if bad is not None:
+                return float(t[k] + s * (t[k + 1] - t[k])), bad, ct.kind
     return None
 
 

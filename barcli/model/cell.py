@@ -93,6 +93,16 @@ class Tool(_Model):
     cog: Vec3 = Field((0.0, 0.0, 0.05), description="centre of gravity in tool0, m")
     collision: list[Shape] = Field(default_factory=list, description="geometry in the tool0 frame")
     signal_on: str = Field("", description="digital output that closes the gripper / starts extrusion")
+    nozzle_tip: Optional[str] = Field(
+        None, description="extruder: name of the collision shape that is the nozzle tip, the only tool part that "
+                          "may touch the element being printed and the elements meeting at its current node")
+
+    @model_validator(mode="after")
+    def _nozzle_tip_is_a_shape(self) -> "Tool":
+        if self.nozzle_tip is not None and self.nozzle_tip not in [s.name for s in self.collision]:
+            names = ", ".join(repr(s.name) for s in self.collision if s.name) or "none named"
+            raise ValueError(f"nozzle_tip {self.nozzle_tip!r} is not one of the tool's collision shapes ({names})")
+        return self
 
 
 class RobotCell(_Model):

@@ -118,6 +118,11 @@ class Plan(_Model):
     request_sha256: Optional[str] = Field(None, description="content hash of the plan request")
     process: ProcessName = "assembly"
     tolerance: Optional[NonNegativeFloat] = None
+    clearance: Optional[NonNegativeFloat] = Field(
+        None, description="m, the contact rule the plan was made under (PlanRequest.clearance); None: made before "
+                          "barcli recorded it (checked with the defaults)")
+    insertion_length: Optional[NonNegativeFloat] = Field(None, description="m, PlanRequest.insertion_length")
+    contact_tolerance: Optional[NonNegativeFloat] = Field(None, description="m, PlanRequest.contact_tolerance")
     heuristic: str = ""
     seed: int = 0
     motion: bool = True

@@ -58,13 +58,18 @@ class CollisionService:
 
     def show(self, scene: Scene) -> None:
         """Put the world in ``scene`` (built elements standing, the held one attached)."""
-        if scene is self._shown or scene == self._shown:
+        prev = self._shown
+        if scene is prev or scene == prev:
             return
-        self._set_built(scene.built)
-        if scene.held is None:
-            self.world.detach()
-        else:
-            self.world.attach(scene.held.element, scene.held.T_tcp_bar)
+        # scenes of one primitive differ often only in what they may touch: rebuild only what changed
+        if prev is None or prev.built != scene.built:
+            self._set_built(scene.built)
+        if prev is None or prev.held != scene.held:
+            if scene.held is None:
+                self.world.detach()
+            else:
+                self.world.attach(scene.held.element, scene.held.T_tcp_bar)
+        self.world.set_contact(scene.contact)
         self._shown = scene
 
     def show_afresh(self, scene: Scene) -> None:
@@ -80,6 +85,7 @@ class CollisionService:
             self.world.detach()
         else:
             self.world.attach(scene.held.element, scene.held.T_tcp_bar)
+        self.world.set_contact(scene.contact)
         self._shown = None
 
     def check_motion(self, motion: Motion, element: int, grasp_T: Optional[np.ndarray], built,
@@ -93,18 +99,19 @@ class CollisionService:
         ``grasp_T``: the element in the TCP frame while the motion holds it.
         """
         held = Held(element, grasp_T) if (motion.held and grasp_T is not None) else None
-        check = self.checker(Scene(frozenset(built) | set(motion.extra_obstacles), held))
+        stands = frozenset(built) | set(motion.extra_obstacles)
+        check = self.checker(Scene(stands, held, motion.contact))
+        first = check if motion.first_contact is None else self.checker(Scene(stands, held, motion.first_contact))
         n = len(motion.configs)
         for k, q in enumerate(motion.configs if not segments_only else ()):
-            ign = tuple(motion.ignore_first if k == 0 else ()) + tuple(motion.ignore_last if k == n - 1 else ())
-            why = check.reason(q, ign)
+            why = (first if k == 0 else check).reason(q)
             if why:
                 return f"{why} at configuration {k}/{n - 1}"
         if endpoints_only:
             return ""
         for k in range(n - 1):
-            ign = tuple(motion.ignore_first if k == 0 else ()) + tuple(motion.ignore_last if k == n - 2 else ())
-            if not check.segment_free(motion.configs[k], motion.configs[k + 1], resolution, angle_step, ign):
+            if not (first if k == 0 else check).segment_free(motion.configs[k], motion.configs[k + 1], resolution,
+                                                             angle_step):
                 return f"collision between configurations {k} and {k + 1}"
         return ""
 

@@ -33,6 +33,11 @@ class Constructability(Protocol):
         is asked between queries and makes the result ``interrupted``."""
         ...
 
+    def contact_conflicts(self) -> dict[int, str]:
+        """Elements no construction order can place under the contact rule (the design itself puts them
+        closer than ``clearance`` to a bar they are not joined to), each with why; optional (default none)."""
+        ...
+
     def failure_reason(self, element: int) -> str:
         """Why the last ``plan_element`` of ``element`` failed ("" if it did not)."""
         ...

@@ -7,6 +7,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from ..collision import CLEAR, Contact
 from ..model import BarNetwork, PlanRequest, RobotCell
 from .approach import ANGULAR_STEP, LINEAR_STEP
 from .checker import CollisionService, SceneChecker
@@ -42,6 +43,6 @@ class ProcessContext:
     def home(self) -> np.ndarray:
         return self.reach.home
 
-    def checker(self, built, held: Optional[Held] = None) -> SceneChecker:
-        """Collision function of the scene ``built`` standing, ``held`` in the tool."""
-        return self.collision.checker(Scene(frozenset(built), held))
+    def checker(self, built, held: Optional[Held] = None, contact: Contact = CLEAR) -> SceneChecker:
+        """Collision function of the scene ``built`` standing, ``held`` in the tool, ``contact`` allowed."""
+        return self.collision.checker(Scene(frozenset(built), held, contact))

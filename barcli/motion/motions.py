@@ -1,10 +1,10 @@
 """A checked joint path of a primitive (``Motion``) and how to turn it into a plan ``Action``.
 
 A motion remembers how it must be checked: whether the element is held, which extra elements
-stand (the just-placed bar during the retreat) and which elements are ignored at its first or
-last configuration and segment (the bars a placed bar is joined to, at the final contact only;
-the placed bar itself while the gripper opens). ``MotionPlanner.check_motion`` re-checks it with
-exactly those rules, at any resolution.
+stand (the just-placed bar during the retreat), and its phase's contact rule (``contact``; at its
+first configuration and segment ``first_contact`` where that differs: the gripper opening around
+the bar it placed). ``MotionPlanner.check_motion`` re-checks it with exactly those rules, at any
+resolution.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..collision import CLEAR, Contact
 from ..model import Action, Frame, JointTrajectory, JointTrajectoryPoint
 
 
@@ -27,8 +28,8 @@ class Motion:
     held: bool = False
     tool_on: bool = False
     extra_obstacles: tuple[int, ...] = ()
-    ignore_first: tuple[int, ...] = ()
-    ignore_last: tuple[int, ...] = ()
+    contact: Contact = CLEAR
+    first_contact: Optional[Contact] = None
     parameters: dict = field(default_factory=dict)
 
     @property

@@ -16,7 +16,8 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from ..collision import DEFAULT_ANGLE_STEP, DEFAULT_RESOLUTION, CollisionWorld, DeformedPoses
+from ..collision import DEFAULT_ANGLE_STEP, DEFAULT_RESOLUTION, CollisionWorld, ContactRule, DeformedPoses
+from ..errors import PlanningError
 from ..model import BarNetwork, PlanRequest, RobotCell
 from ..robot import RobotKinematics
 from .checker import CollisionService
@@ -55,7 +56,10 @@ class MotionPlanner:
         self.process = get_process(self.request.process)
         self.kin = kin if kin is not None else RobotKinematics.from_cell(cell)
         self._owns_world = world is None
-        self.world = world if world is not None else CollisionWorld(cell, network, kinematics=self.kin)
+        rule = ContactRule.of(self.request)
+        if world is not None and world.rule != rule:
+            raise PlanningError(f"the shared collision world keeps {world.rule}, the request asks for {rule}")
+        self.world = world if world is not None else CollisionWorld(cell, network, kinematics=self.kin, rule=rule)
         self.seed = int(seed)
         self.joint_names = tuple(self.kin.joint_names)
         self.home = np.array(self.kin.home, dtype=float)
@@ -64,6 +68,7 @@ class MotionPlanner:
         r_min = min(b.radius for b in network.bars)
         self.resolution = float(min(DEFAULT_RESOLUTION, max(MIN_RESOLUTION, 2.0 * r_min)))
         self.angle_step = float(DEFAULT_ANGLE_STEP * self.resolution / DEFAULT_RESOLUTION)
+        self._conflicts: Optional[dict[int, str]] = None
         self.stats = MotionStats()
         self.poses = (DeformedPoses(structure, network)
                       if structure is not None and self.request.deformed_collision else None)
@@ -106,9 +111,25 @@ class MotionPlanner:
         (``should_stop()`` asked between queries: ``interrupted`` once true)."""
         return self.connector.plan_connections(sequence, plans, should_stop)
 
+    def contact_conflicts(self) -> dict[int, str]:
+        """Elements the design itself puts closer than ``clearance`` to a bar they are not joined to."""
+        if self._conflicts is None:
+            rule = self.world.rule
+            out: dict[int, list[str]] = {}
+            scale = rule.clearance / self.world.inflate if self.world.inflate > 0 else 1.0
+            for a, b, gap in self.world.design_conflicts():
+                why = (f"elements {a} and {b} are {gap * 1000:.3f} mm apart in the design and not joined: the one "
+                       f"placed second cannot keep the clearance {rule.clearance * 1000:.3f} mm (the planner keeps "
+                       f"{self.world.inflate * 1000:.3f} mm) at its final pose (join them, move them apart, or plan "
+                       f"with a request clearance <= {max(gap * scale, 0.0):.6g} m)")
+                out.setdefault(a, []).append(why)
+                out.setdefault(b, []).append(why)
+            self._conflicts = {e: "; ".join(w) for e, w in sorted(out.items())}
+        return self._conflicts
+
     def failure_reason(self, element: int) -> str:
         """Why the last ``plan_element`` of this element failed ("" if it did not)."""
-        return self.elements.failure_reason(element)
+        return self.contact_conflicts().get(element) or self.elements.failure_reason(element)
 
     def counters(self) -> dict[str, int]:
         out = {"ik_calls": self.stats.ik_calls, "motion_queries": self.stats.motion_queries}

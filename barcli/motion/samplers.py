@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Optional
 
+from ..collision import PLANNER_MARGIN
 from ..model import BarNetwork, PlanRequest, Tool
 from .approach import ApproachPath, sample_approaches
 from .extrude import OrientationSampler, ToolOrientation
@@ -37,7 +38,10 @@ class Samplers:
         """Place-approach paths of the bar with ``built`` standing (only its built neighbours matter)."""
         key = (element, frozenset(self.neighbours[element] & frozenset(built)))
         if key not in self._approaches:
-            self._approaches[key] = sample_approaches(self.network, element, key[1], self.request.approach_distance)
+            req = self.request
+            self._approaches[key] = sample_approaches(self.network, element, key[1], req.approach_distance,
+                                                      min_clearance=req.clearance * (1.0 + PLANNER_MARGIN),
+                                                      insertion_length=req.insertion_length)
         return self._approaches[key]
 
     def orientations(self, element: int, built, floor_z: Optional[float] = None) -> list[ToolOrientation]:

@@ -1,7 +1,9 @@
-"""What the robot works among: the built elements and the held one, as a value (like compas_fab's RobotCellState).
+"""What the robot works among: the built elements, the held one and what it may touch, as a value
+(like compas_fab's RobotCellState).
 
 A ``Scene`` is passed by value to whatever checks or plans in it; two equal scenes are the same
-collision problem, so a checker made for one serves the other.
+collision problem, so a checker made for one serves the other. ``contact`` is the contact rule's
+kind of the phase checked in it (``barcli.collision.contact``; CLEAR for transit and transfer).
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+
+from ..collision import CLEAR, Contact
 
 
 @dataclass(frozen=True)
@@ -31,6 +35,7 @@ class Scene:
 
     built: frozenset = frozenset()
     held: Optional[Held] = None
+    contact: Contact = CLEAR
 
     def __post_init__(self) -> None:
         if not isinstance(self.built, frozenset):

@@ -6,14 +6,17 @@ extrude) are planned per element from the element's pose and the partial structu
 planned afterwards, as in Huang et al.'s plan skeletons. Each template lists its *phases* (the
 ``parameters["phase"]`` of its actions) with what export and ``barcli check`` need to know: a
 straight TCP line or a free joint-space path, the request field capping the TCP speed, the tool
-signal, and what the phase may touch by design. Processes declare their templates
-(``barcli.motion.processes``); this module only holds the registry.
+signal, and what the phase may touch by design: its ``contact`` kind, the one definition of the
+contact rule the planner and ``barcli check`` both apply (``barcli.collision.contact``). Processes
+declare their templates (``barcli.motion.processes``); this module only holds the registry.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Literal, Optional
+
+from ..collision import ContactKind
 
 #: what a phase may touch by design: the bars the element is joined to (at the final contact),
 #: or the element itself where the tool lets go of it / leaves it (first configuration)
@@ -28,14 +31,16 @@ class Phase:
     blends its RAPID waypoints with the linear zone) or "free" (joint space, the free zone);
     ``speed_cap``: the ``PlanRequest`` field (m/s) capping the TCP speed of a linear phase, None:
     joint limits only; ``tool_on``: gripper closed / extruder on; ``may_touch``: contacts allowed by
-    design (``barcli check`` ignores the element at the first configuration and segment after it
-    stands only in a phase that declares "element at release");
+    design, in words (what the planner and ``barcli check`` apply is ``contact``);
     ``builds``: the element stands in the structure once this phase is done (printed, or laid in
     its final pose), so ``barcli check`` counts it as an obstacle from the next action on (a
     released held element stands too, without a flag);
     ``traces``: the TCP runs along the element from node ``direction[0]`` to ``direction[1]``
     (extrusion): the action records ``direction``, fit-up starts from its first node and
     ``barcli check`` verifies both ends.
+    ``contact``: the contact rule's kind for the phase ("clear", "insert", "release", "nozzle";
+    ``barcli.collision.contact``), ``first_contact``: the kind at its first configuration and the
+    segment after it, if different (the gripper opening around the bar it just placed).
     """
 
     name: str
@@ -45,6 +50,8 @@ class Phase:
     may_touch: tuple[Touch, ...] = ()
     builds: bool = False
     traces: bool = False
+    contact: ContactKind = "clear"
+    first_contact: Optional[ContactKind] = None
 
 
 @dataclass(frozen=True)

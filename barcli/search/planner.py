@@ -94,6 +94,13 @@ def find_construction(network: BarNetwork, request: PlanRequest, structure: Stru
     t_start = time.perf_counter()
     elements = frozenset(request.elements if request.elements is not None else network.bar_ids)
     checker = StructureChecker(structure, request.tolerance)
+    conflicts = getattr(motion, "contact_conflicts", dict)() if motion is not None else {}
+    pairs = {e: why for e, why in conflicts.items() if e in elements}
+    if pairs:  # no order can place these: say so before any search
+        search = RegressionSearch(elements, checker.verdict, lambda e, b: None, lambda c, s: 0.0)
+        attempts = {e: 1 for e in pairs}
+        outcome = SearchOutcome(False, [], {}, "contact rule", [], attempts, {}, [])
+        return Construction(outcome, None, checker, search, elements, 0.0, 0.0, 0, t_start)
     t0 = time.perf_counter()
 
     def stiffplan_tick(k: int, n: int) -> None:
@@ -191,6 +198,8 @@ def plan_construction(network: BarNetwork, request: PlanRequest, structure: Stru
     plan = Plan(meta=meta, status="solved" if outcome.found else ("interrupted" if outcome.stop_reason == "interrupted"
                                                         else "failed"),
                 design=design_name, cell=cell_name, process=request.process, tolerance=request.tolerance,
+                clearance=request.clearance, insertion_length=request.insertion_length,
+                contact_tolerance=request.contact_tolerance,
                 heuristic=request.heuristic, seed=request.seed, motion=full_motion, statistics=stats,
                 deformed_collision=bool(request.deformed_collision) if motion is not None else None,
                 compensate_deflection=bool(request.compensate_deflection) if motion is not None else None)
@@ -231,7 +240,9 @@ def failure_report(outcome: SearchOutcome, motion: Optional[Constructability], e
               "interrupted": "interrupted by the user",
               "complete structure infeasible": "the complete structure itself exceeds the tolerance or is not "
                                                "supported",
-              "transit/transfer failed": "sequence found but a transit/transfer motion failed"}.get(
+              "transit/transfer failed": "sequence found but a transit/transfer motion failed",
+              "contact rule": "the design puts bars that are not joined closer than the clearance: no order can "
+                              "place the second of each pair (see unplaceable_elements)"}.get(
                   outcome.stop_reason, outcome.stop_reason)
     return FailureReport(reason=reason, unplaceable_elements=never, infeasible_states=outcome.infeasible_states,
                          deepest_sequence=list(reversed(outcome.deepest_removal_order)))

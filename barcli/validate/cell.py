@@ -103,6 +103,7 @@ def validate_cell(cell: RobotCell, root: str = "$.data", source: Optional[str | 
     _check_track(out, cell, root)
     _check_joints_and_home(out, cell, root)
     _check_tool(out, cell, root, base_dir)
+    _check_nozzle_tip(out, cell, root)
     _check_obstacles(out, cell, root, base_dir)
     return out.done()
 
@@ -187,6 +188,15 @@ def _check_tool(out: _Findings, cell: RobotCell, root: str, base_dir: Optional[P
                  "40 kg payload); it is in kg.", "tool-mass")
     for k, sh in enumerate(tool.collision):
         _check_shape(out, sh, f"{root}.tool.collision[{k}]", base_dir, tool=True)
+
+
+def _check_nozzle_tip(out: _Findings, cell: RobotCell, root: str) -> None:
+    """An extruder with collision shapes names its nozzle tip, the only part the contact rule lets touch."""
+    tool = cell.tool
+    if tool.kind == "extruder" and tool.collision and tool.nozzle_tip is None:
+        out.warn(f"{root}.tool.nozzle_tip", "this extruder names no nozzle tip among its collision shapes, so no "
+                 "part of it may touch the element it prints or the elements at its node; give the name of the "
+                 "tip's shape (the catalog extruders: \"tip\").", "tool-nozzle-tip")
 
 
 def _check_obstacles(out: _Findings, cell: RobotCell, root: str, base_dir: Optional[Path]) -> None:

@@ -4,6 +4,10 @@ Skeleton: transit -> pick -> transfer -> place. A candidate is a grasp (most pro
 with a place-approach path: the held bar moves into its final pose along the approach path, the
 gripper opens and retreats along its own -z; the pick uses the same grasp, at the pick station
 (linear approach and retreat) or as a hand-over at home. Needs a gripper.
+
+The place approach is two phases: ``approach`` keeps ``clearance`` to everything, the bars it is
+joined to included, and ``insert`` is its last ``insertion_length`` of bar travel, where the held
+bar may touch its joined bars at their joints (the contact rule, ``barcli.collision.contact``).
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from typing import Generator, Optional
 
 import numpy as np
 
+from ...collision import Contact
 from ...model import bar_frame
 from ..cartesian import linear_poses
 from ..context import ProcessContext
@@ -34,8 +39,10 @@ PICK = ActionTemplate("pick", holding=True, tool_on=True,
                       phases=(Phase("approach", tool_on=False), Phase("retreat", tool_on=True),
                               Phase("handover", tool_on=True)))
 PLACE = ActionTemplate("place", holding=True, tool_on=True, parameters=("grasp", "approach_path", "retreat_distance"),
-                       phases=(Phase("approach", tool_on=True, may_touch=("joined bars",), builds=True),
-                               Phase("retreat", tool_on=False, may_touch=("element at release",))))
+                       phases=(Phase("approach", tool_on=True),
+                               Phase("insert", tool_on=True, may_touch=("joined bars",), builds=True, contact="insert"),
+                               Phase("retreat", tool_on=False, may_touch=("element at release",),
+                                     first_contact="release")))
 
 
 def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp: Grasp, full_motion: bool,
@@ -49,10 +56,12 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
     bar = ctx.network.bar(element)
     T_final = ctx.placed(element, built) @ bar_frame(bar.axis.start, bar.axis.end)   # design or compensated
     T_tcp = grasp.tcp_pose(T_final)
+    half = 0.5 * bar.axis.length
     held = Held(element, grasp.T_tcp_bar)
     holding = ctx.checker(built, held)
-    # the bars it is joined to may touch it at their joints: the collision layer's touch-by-design rule
-    finals, why = ctx.reach.free_solutions(T_tcp, holding, ignore=(), limit=MAX_FINAL_CONFS,
+    # the bars it is joined to may touch it at their joints: the insert phase's contact rule
+    inserting = ctx.checker(built, held, Contact("insert", element))
+    finals, why = ctx.reach.free_solutions(T_tcp, inserting, ignore=(), limit=MAX_FINAL_CONFS,
                                            what="grasp pose at the final bar pose")
     if not finals:
         return why
@@ -72,7 +81,7 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
             tally.add(f"retreat: {why}")
             continue
         retreat = Motion("place", "retreat", confs, held=False, tool_on=False, extra_obstacles=(element,),
-                         ignore_first=(element,), parameters={"distance": req.retreat_distance})
+                         first_contact=Contact("release", element), parameters={"distance": req.retreat_distance})
         why = ctx.collision.check_motion(retreat, element, grasp.T_tcp_bar, built, endpoints_only=not full_motion,
                                          segments_only=full_motion)
         if not why and full_motion:
@@ -83,9 +92,12 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
         for ap in approaches[:MAX_APPROACHES]:
             if rejected and choice_key(grasp.index, ap.offset, ap.rotvec) in rejected:
                 continue
-            tcp_path = [grasp.tcp_pose(P) for P in ap.poses(T_final, ctx.linear_step, ctx.angular_step)]
+            app_poses, ins_poses = ap.split_poses(T_final, half, req.insertion_length, ctx.linear_step,
+                                                  ctx.angular_step)
+            tcp_app = [grasp.tcp_pose(P) for P in app_poses]
+            tcp_ins = [grasp.tcp_pose(P) for P in ins_poses]
             # cheap test first: the approach start on the same branch, IK + collision
-            q_start = ctx.reach.near(tcp_path[0], q_final)
+            q_start = ctx.reach.near(tcp_app[0], q_final)
             if q_start is None:
                 tally.add("approach: no IK at the approach start")
                 continue
@@ -94,32 +106,49 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
                 tally.add(f"approach start: {why}")
                 continue
             if full_motion:
-                back, why = ctx.reach.follow(tcp_path[::-1], q_final, holding)
-                confs = back[::-1] if back is not None else None
+                back, why = ctx.reach.follow(tcp_ins[::-1], q_final, inserting)
+                back_a = None
+                if back is not None:
+                    back_a, why = ctx.reach.follow(tcp_app[::-1], back[-1], holding)
+                confs_i = back[::-1] if back is not None else None
+                confs = back_a[::-1] if back_a is not None else None
             else:
-                confs = [q_start, q_final]
-            if confs is None:
+                q_mid = ctx.reach.near(tcp_ins[0], q_final)
+                confs, confs_i = ([q_start, q_mid], [q_mid, q_final]) if q_mid is not None else (None, None)
+                why = why or "no IK at the insertion start"
+            if confs is None or confs_i is None:
                 tally.add(f"approach: {why}")
                 continue
-            approach = Motion("place", "approach", confs, held=True, tool_on=True,
-                              parameters={"approach_index": ap.index, "offset": [float(v) for v in ap.offset],
-                                          "rotation_vector": [float(v) for v in ap.rotvec],
-                                          "choice": choice_key(grasp.index, ap.offset, ap.rotvec)})
-            why = ctx.collision.check_motion(approach, element, grasp.T_tcp_bar, built,
-                                             endpoints_only=not full_motion, segments_only=full_motion)
+            params = {"approach_index": ap.index, "offset": [float(v) for v in ap.offset],
+                      "rotation_vector": [float(v) for v in ap.rotvec],
+                      "choice": choice_key(grasp.index, ap.offset, ap.rotvec)}
+            approach = Motion("place", "approach", confs, held=True, tool_on=True, parameters=params)
+            insert = Motion("place", "insert", confs_i, held=True, tool_on=True,
+                            contact=Contact("insert", element),
+                            parameters={"insertion_length": req.insertion_length, "choice": params["choice"]})
+            why = ""
+            for m in (approach, insert):
+                why = ctx.collision.check_motion(m, element, grasp.T_tcp_bar, built, endpoints_only=not full_motion,
+                                                 segments_only=full_motion)
+                if why:
+                    why = f"{m.phase}: {why}"
+                    break
             if why:
-                tally.add(f"approach: {why}")
+                tally.add(why)
                 continue
             if full_motion:
-                why = ctx.collision.verify_motion(approach, element, grasp.T_tcp_bar, built)
+                for m in (approach, insert):
+                    why = ctx.collision.verify_motion(m, element, grasp.T_tcp_bar, built)
+                    if why:
+                        break
                 if why:
                     tally.add(f"fine re-check: {why}")
                     continue
             # prefer plans the transfer can reach: the approach start has a way further out
             if not full_motion or can_escape(ctx, q_start, q_final, holding):
-                yield [approach, retreat]
+                yield [approach, insert, retreat]
             else:
-                boxed_in.append([approach, retreat])
+                boxed_in.append([approach, insert, retreat])
     for motions in boxed_in:  # approach start boxed in (no free way further out or up): the last resort
         if motions[0].parameters["choice"] not in rejected:
             yield motions

@@ -3,6 +3,11 @@
 Skeleton: transit -> extrude. A candidate is a nozzle orientation (in a cone away from the built
 structure) and a direction along the element: linear approach to the start node along the nozzle
 axis, the extrusion at constant orientation, linear retreat from the end node. Needs an extruder.
+
+All three phases are ``nozzle`` phases of the contact rule (``barcli.collision.contact``): only the
+cell's nozzle tip may touch the element being printed (the part printed so far stands) and the
+elements meeting at its current node; every other part of the tool and robot keeps ``clearance``
+from every element, the one just printed included, during the print and the retreat.
 """
 
 from __future__ import annotations
@@ -11,6 +16,7 @@ from typing import Generator
 
 import numpy as np
 
+from ...collision import Contact
 from ..cartesian import linear_poses
 from ..context import ProcessContext
 from ..element_plan import Candidate, choice_key
@@ -24,10 +30,10 @@ MAX_ORIENTATIONS = 64  # extrusion nozzle orientations tried per element
 EXTRUDE_STEP = 0.005  # m, at most, between waypoints along the element
 
 EXTRUDE = ActionTemplate("extrude", tool_on=True, parameters=("direction", "tool_axis", "tool_yaw"),
-                         phases=(Phase("approach", tool_on=False),
+                         phases=(Phase("approach", tool_on=False, contact="nozzle"),
                                  Phase("extrude", speed_cap="extrusion_speed", tool_on=True, builds=True,
-                                       traces=True),
-                                 Phase("retreat", tool_on=False, may_touch=("element at release",))))
+                                       traces=True, contact="nozzle"),
+                                 Phase("retreat", tool_on=False, contact="nozzle")))
 
 
 def candidates(ctx: ProcessContext, element: int, built: frozenset, full_motion: bool, rejected: set
@@ -40,7 +46,8 @@ def candidates(ctx: ProcessContext, element: int, built: frozenset, full_motion:
     else:
         a, b = bar.nodes
         ends = [((bar.axis.start, bar.axis.end), (a, b)), ((bar.axis.end, bar.axis.start), (b, a))]
-    check = ctx.checker(built)
+    nozzle = Contact("nozzle", element)
+    check = ctx.checker(built, contact=nozzle)
     reach = ctx.reach
     tally = Tally()
     for o in ctx.samplers.orientations(element, built, ctx.cell.floor_z)[:MAX_ORIENTATIONS]:
@@ -81,10 +88,12 @@ def candidates(ctx: ProcessContext, element: int, built: frozenset, full_motion:
                 ext, app, ret = [q0, q1], [qa, q0], [q1, qr]
             params = {"tool_axis": [float(v) for v in -np.asarray(o.away)], "tool_yaw": float(o.yaw),
                       "orientation_index": o.index, "choice": key}
-            motions = [Motion("extrude", "approach", app, tool_on=False, parameters={"distance": req.approach_distance}),
-                       Motion("extrude", "extrude", ext, tool_on=True, parameters=dict(params)),
-                       Motion("extrude", "retreat", ret, tool_on=False, extra_obstacles=(element,),
-                              ignore_first=(element,), parameters={"distance": req.retreat_distance})]
+            printing = Contact("nozzle", element, printing_from=tuple(float(v) for v in path[0][:3, 3]))
+            motions = [Motion("extrude", "approach", app, tool_on=False, contact=nozzle,
+                              parameters={"distance": req.approach_distance}),
+                       Motion("extrude", "extrude", ext, tool_on=True, contact=printing, parameters=dict(params)),
+                       Motion("extrude", "retreat", ret, tool_on=False, extra_obstacles=(element,), contact=nozzle,
+                              parameters={"distance": req.retreat_distance})]
             why = ""
             for m in motions:
                 why = ctx.collision.check_motion(m, element, None, built, endpoints_only=not full_motion)
