@@ -60,8 +60,9 @@ def draw_deformation_history(ax: Any, deformation: Sequence[Optional[float]], to
     if tolerance is not None:
         tol_mm = tolerance * 1e3
         if top > 0 and tol_mm > LINE_RATIO * top:  # far below the tolerance: keep the history readable
-            ax.text(0.02, 0.97, f"tolerance {tol_mm:g} mm, {tol_mm / top:.0f}x the worst step (off scale)",
-                    transform=ax.transAxes, va="top", fontsize=8, color="tab:red", gid="tolerance-note")
+            # top right: the legend (fit-up, over tolerance, not stable) takes the top left
+            ax.text(0.98, 0.97, f"tolerance {tol_mm:g} mm, {tol_mm / top:.0f}x the worst step (off scale)",
+                    transform=ax.transAxes, va="top", ha="right", fontsize=8, color="tab:red", gid="tolerance-note")
             ax.set_ylim(0.0, 1.25 * top)
         elif has.any() or infeasible:
             ax.axhline(tol_mm, color="tab:red", linestyle="--", linewidth=1.0, label=f"tolerance {tol_mm:g} mm",
