@@ -53,3 +53,43 @@ def test_orientation_sampler_gives_the_orientations_of_sample_orientations(kind:
     full = sampler.sample(ids[0], frozenset(ids))
     empty = sampler.sample(ids[0], frozenset())
     assert [tuple(o.away) for o in full] != [tuple(o.away) for o in empty]
+
+
+def test_approach_waypoints_are_split_poses_computed_once() -> None:
+    """Samplers.approach_waypoints: the place-approach waypoints of ApproachPath.split_poses (the same
+    poses for a copy of the path), computed once per path and final pose; the insertion starts where
+    the bar's ends have at most insertion_length (m) of straight-line travel left."""
+    from pathlib import Path
+
+    from barcli import api
+    from barcli.model import PlanRequest, bar_frame
+    from barcli.motion.approach import ApproachPath
+    from barcli.motion.samplers import Samplers
+
+    net = api.load_design(Path(__file__).resolve().parents[1] / "examples" / "tet_arch.json")
+    req = PlanRequest()
+    cell = load_cell("abb_irb4600_40_255_track")
+    s = Samplers(net, req, cell.tool)
+    e = net.bars[-1].id
+    bar = net.bar(e)
+    T_final = bar_frame(bar.axis.start, bar.axis.end)
+    half, L = 0.5 * bar.axis.length, req.insertion_length
+    paths = s.approaches(e, frozenset(net.bar_ids) - {e})
+    assert any(float(np.linalg.norm(p.rotvec)) > 0 for p in paths)
+    for p in paths[:6]:
+        got = s.approach_waypoints(p, T_final, half, L, 0.01, np.radians(5.0))
+        assert s.approach_waypoints(p, T_final, half, L, 0.01, np.radians(5.0)) is got
+        copy = ApproachPath(p.index, p.offset.copy(), p.rotvec.copy())
+        want = copy.split_poses(T_final, half, L, 0.01, np.radians(5.0))
+        assert all(np.array_equal(a, b) for a, b in zip(got[0] + got[1], want[0] + want[1]))
+        assert len(got[0]) == len(want[0]) and len(got[1]) == len(want[1])
+        P = got[1][0]  # the insertion start: each end moves back to its final place rigidly
+        ends = [np.array([-half, 0.0, 0.0]), np.array([half, 0.0, 0.0])]
+        travel = max(float(np.linalg.norm(P[:3, :3] @ x + P[:3, 3] - (T_final[:3, :3] @ x + T_final[:3, 3])))
+                     for x in ends)
+        assert travel <= L + 1e-9
+        if len(got[0]) > 1:  # the approach's last waypoint before it had more than insertion_length left
+            Q = got[0][-2]
+            assert max(float(np.linalg.norm(Q[:3, :3] @ x + Q[:3, 3] - (T_final[:3, :3] @ x + T_final[:3, 3])))
+                       for x in ends) > L - 1e-9
+        assert np.allclose(got[1][-1], T_final, atol=1e-12)

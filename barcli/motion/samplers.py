@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Optional
 
+import numpy as np
+
 from ..collision import PLANNER_MARGIN
 from ..model import BarNetwork, PlanRequest, Tool
 from .approach import ApproachPath, sample_approaches
@@ -27,6 +29,7 @@ class Samplers:
         self._orientations: dict = {}  # floor height -> OrientationSampler
         self._grasps: dict[int, list[Grasp]] = {}
         self._approaches: dict[tuple, list[ApproachPath]] = {}
+        self._split: dict[tuple, tuple[list, list]] = {}  # approach waypoints, by path and final pose
 
     def grasps(self, element: int) -> list[Grasp]:
         """Grasps of the bar, most promising first."""
@@ -43,6 +46,18 @@ class Samplers:
                                                       min_clearance=req.clearance * (1.0 + PLANNER_MARGIN),
                                                       insertion_length=req.insertion_length)
         return self._approaches[key]
+
+    def approach_waypoints(self, path: ApproachPath, T_final, half_length: float, insertion_length: float,
+                           linear_step: float, angular_step: float) -> tuple[list, list]:
+        """``path.split_poses`` (bar poses of the approach and of the insertion), computed once per path and
+        final pose (m, rad): the same for every grasp, final configuration and partial structure that asks."""
+        key = tuple(np.asarray(v, dtype=float).tobytes() for v in (path.offset, path.rotvec, T_final)) + \
+            (float(half_length), float(insertion_length), float(linear_step), float(angular_step))
+        got = self._split.get(key)
+        if got is None:
+            got = self._split[key] = path.split_poses(T_final, half_length, insertion_length, linear_step,
+                                                      angular_step)
+        return got
 
     def orientations(self, element: int, built, floor_z: Optional[float] = None) -> list[ToolOrientation]:
         """Nozzle orientations of the element with ``built`` standing, most clearance first (``sample_orientations``)."""

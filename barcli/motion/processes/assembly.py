@@ -92,8 +92,8 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
         for ap in approaches[:MAX_APPROACHES]:
             if rejected and choice_key(grasp.index, ap.offset, ap.rotvec) in rejected:
                 continue
-            app_poses, ins_poses = ap.split_poses(T_final, half, req.insertion_length, ctx.linear_step,
-                                                  ctx.angular_step)
+            app_poses, ins_poses = ctx.samplers.approach_waypoints(ap, T_final, half, req.insertion_length,
+                                                                   ctx.linear_step, ctx.angular_step)
             tcp_app = [grasp.tcp_pose(P) for P in app_poses]
             tcp_ins = [grasp.tcp_pose(P) for P in ins_poses]
             # cheap test first: the approach start on the same branch, IK + collision
