@@ -109,6 +109,12 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
                 back, why = ctx.reach.follow(tcp_ins[::-1], q_final, inserting)
                 back_a = None
                 if back is not None:
+                    # the insertion start also ends the approach (when it has more than that pose), where the
+                    # clearance holds; its check below would refuse it after the whole approach: refused now
+                    why = holding.reason(back[-1]) if len(tcp_app) > 1 else ""
+                    if why:
+                        tally.add(f"approach: {why} at the insertion start")
+                        continue
                     back_a, why = ctx.reach.follow(tcp_app[::-1], back[-1], holding)
                 confs_i = back[::-1] if back is not None else None
                 confs = back_a[::-1] if back_a is not None else None
