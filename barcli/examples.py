@@ -331,25 +331,10 @@ def extrusion_frame(side: float = 0.06, storey: float = 0.04, apex: float = 0.03
         elems += [(k, 4 + k), ((k + 1) % 4, 4 + k)]
     elems += [(4 + k, 4 + (k + 1) % 4) for k in range(4)]              # upper ring
     elems += [(4 + k, 8) for k in range(4)]                            # pyramid top
-    nodes = [Node(id=i, point=p) for i, p in enumerate(pts)]
-    bars = [Bar(id=e, axis=Line(start=pts[a], end=pts[b]), radius=radius, section=Section(kind="solid"),
-                material=PLA.id, nodes=(a, b), layer=0 if max(a, b) < 4 else (1 if b < 8 else 2))
-            for e, (a, b) in enumerate(elems)]
-    at: dict[int, list[int]] = {}
-    for e, (a, b) in enumerate(elems):
-        at.setdefault(a, []).append(e)
-        at.setdefault(b, []).append(e)
-    joints = [Joint(bars=(i, j), points=(pts[nd], pts[nd]), kind="ball", node=nd)
-              for nd in sorted(at) for i, j in combinations(sorted(at[nd]), 2)]
-    fixed = [0, 1, 2, 3]
-    supports = [Support(bar=e, point=pts[nd]) for nd in fixed for e in at[nd]]
-    net = BarNetwork(
-        name=name, units="m", process="extrusion", materials=[PLA], bars=bars, joints=joints, supports=supports,
-        nodes=nodes,
-        meta={"generator": "barcli.examples.extrusion_frame", "fixed_nodes": fixed,
-              "parameters": {"side_m": side, "storey_m": storey, "apex_m": apex, "twist_rad": twist,
-                             "radius_m": radius}})
-    return _rounded(place_network(net, BUILD_PLATE_CENTER if place_at is None else place_at))
+    layers = [0 if max(a, b) < 4 else (1 if b < 8 else 2) for a, b in elems]
+    return _extrusion_network(pts, elems, layers, [0, 1, 2, 3], radius, name, "barcli.examples.extrusion_frame",
+                              {"side_m": side, "storey_m": storey, "apex_m": apex, "twist_rad": twist,
+                               "radius_m": radius}, BUILD_PLATE_CENTER if place_at is None else place_at)
 
 
 # --------------------------------------------------------------------------------------------

@@ -78,8 +78,9 @@ def test_document_names_are_the_registered_ones():
         PlanRequest(process="welding")
 
 
-def place_only_candidates(ctx, element, built, full_motion, rejected):
-    """Place only: the bar is already in the gripper at home; each grasp's place motions, best first."""
+def place_only_candidates(ctx, element, built, full_motion, rejected, relabel=lambda m: m, what="place"):
+    """Place only: the bar is already in the gripper at home; each grasp's place motions, best first
+    (each motion passed through ``relabel``: a toy process may rename templates and phases)."""
     tally = []
     for g in ctx.samplers.grasps(element)[:16]:
         places = place_candidates(ctx, element, built, g, full_motion, rejected)
@@ -89,9 +90,9 @@ def place_only_candidates(ctx, element, built, full_motion, rejected):
             except StopIteration as stop:
                 tally.append(stop.value)
                 break
-            yield Candidate(motions, grasp=g, parameters={"grasp_index": g.index,
-                                                         "choice": motions[0].parameters["choice"]})
-    return f"no place with any of {len(tally)} grasps" + (f": {tally[0]}" if tally else "")
+            yield Candidate([relabel(m) for m in motions], grasp=g,
+                            parameters={"grasp_index": g.index, "choice": motions[0].parameters["choice"]})
+    return f"no {what} with any of {len(tally)} grasps" + (f": {tally[0]}" if tally else "")
 
 
 @pytest.fixture
@@ -164,23 +165,14 @@ def test_declared_tool_signals_match_planned_actions():
 
 def lay_candidates(ctx, element, built, full_motion, rejected):
     """Suction lay: the bar is on the suction cup at home; it is lowered towards its final pose
-    ("descend"), seated in its last insertion_length ("seat") and the cup lets go and lifts off ("lift"). The joint paths are the assembly place
-    motions' (same geometry, same collision rules), under the toy's own template and phase names."""
+    ("descend"), seated in its last insertion_length ("seat"), and the cup lets go and lifts off
+    ("lift"): the assembly place motions (same geometry, same collision rules) under the toy's own
+    template and phase names."""
     from dataclasses import replace
 
     renamed = {"approach": "descend", "insert": "seat", "retreat": "lift"}
-    tally = []
-    for g in ctx.samplers.grasps(element)[:16]:
-        places = place_candidates(ctx, element, built, g, full_motion, rejected)
-        while True:
-            try:
-                motions = next(places)
-            except StopIteration as stop:
-                tally.append(stop.value)
-                break
-            yield Candidate([replace(m, template="lay", phase=renamed[m.phase]) for m in motions], grasp=g,
-                            parameters={"grasp_index": g.index, "choice": motions[0].parameters["choice"]})
-    return f"no lay with any of {len(tally)} grasps" + (f": {tally[0]}" if tally else "")
+    return (yield from place_only_candidates(ctx, element, built, full_motion, rejected, what="lay",
+                                             relabel=lambda m: replace(m, template="lay", phase=renamed[m.phase])))
 
 
 @pytest.fixture

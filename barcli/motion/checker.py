@@ -65,10 +65,7 @@ class CollisionService:
         if prev is None or prev.built != scene.built:
             self._set_built(scene.built)
         if prev is None or prev.held != scene.held:
-            if scene.held is None:
-                self.world.detach()
-            else:
-                self.world.attach(scene.held.element, scene.held.T_tcp_bar)
+            self._hold(scene.held)
         self.world.set_contact(scene.contact)
         self._shown = scene
 
@@ -81,12 +78,16 @@ class CollisionService:
         The next check re-shows its scene the same way.
         """
         self._set_built(scene.built)
-        if scene.held is None:
-            self.world.detach()
-        else:
-            self.world.attach(scene.held.element, scene.held.T_tcp_bar)
+        self._hold(scene.held)
         self.world.set_contact(scene.contact)
         self._shown = None
+
+    def _hold(self, held: Optional[Held]) -> None:
+        """Attach the held element at its grasp (detach when nothing is held)."""
+        if held is None:
+            self.world.detach()
+        else:
+            self.world.attach(held.element, held.T_tcp_bar)
 
     def check_motion(self, motion: Motion, element: int, grasp_T: Optional[np.ndarray], built,
                      resolution: Optional[float] = None, angle_step: Optional[float] = None,
