@@ -1,13 +1,15 @@
 """Batches and portfolios on Dask: a 12-design sweep sequentially vs ``--workers 2``; portfolio vs single configurations.
 
     python bench/batch.py [--workers 2] [--out /tmp/barcli-bench-batch] [--skip-sweep] [--skip-portfolio]
-                          [--cases IA_Arch_subset_4_tets,SP_arch] [--cases-dir bench/cases] [--time-limit 120]
+                          [--cases IA_Arch_subset_4_tets,SP_column,topopt-101_tiny] [--cases-dir bench/cases] [--time-limit 120]
 
-Part 1 sweeps the tetrahedral-chain arch of barcli.examples over bar count (n_tets 2, 3, 4: 9, 12
-and 15 bars) and span (0.5-1.05 m), with motions; three of the variants have colliding bars
-(infeasible by construction: barcli's validation refuses them). The same 12 jobs are planned one after another in this
-process (imports warmed first) and then with ``run_batch(workers=N)``, whose time includes starting
-the LocalCluster. The plans of both runs are compared (same sequence, same deformations).
+Part 1 sweeps the tetrahedral-chain arch of barcli.examples (width 0.15 m) over bar count (n_tets 4, 5,
+6: 15, 18 and 21 bars) and span (0.8-1.2 m), with motions: plans of 5-25 s each, the size a
+Grasshopper sweep of a small pavilion asks for. Three of the variants cannot be built by
+construction (bars that cross or come closer than the clearance without a joint: barcli refuses
+them at once). The same 12 jobs are planned one after another in this process (imports warmed
+first) and then with ``run_batch(workers=N)``, whose time includes starting the LocalCluster. The
+plans of both runs are compared (same sequence, same deformations).
 
 Part 2 races the ``default`` portfolio (stiffplan, z, random seeds 1 and 2) on a LocalCluster of
 ``--workers`` processes (start-up included) against the default configuration (stiffplan) and the
@@ -31,7 +33,8 @@ from barcli.model import save_document
 
 CELL = "abb_irb4600_40_255_track"
 # 9-bar arches over span, 12-bar ones, and three variants whose bars collide
-SWEEP = [(2, s) for s in (0.5, 0.55, 0.6, 0.65, 0.7)] + [(3, s) for s in (0.65, 0.7, 0.75, 0.8, 1.0, 1.05)] + [(4, 0.8)]
+SWEEP = [(4, s) for s in (0.8, 0.9, 1.0, 1.1, 1.2)] + [(5, s) for s in (0.8, 0.9, 1.0, 1.1, 1.2)] + [(6, s) for s in (0.8, 0.9)]
+WIDTH = 0.15  # m, circumradius of the chain's cross-section
 
 
 def load() -> str:
@@ -44,7 +47,7 @@ def write_sweep(folder: Path) -> Path:
     variants = []
     for n, span in SWEEP:
         name = f"arch_n{n}_s{span:.2f}"
-        save_document(tet_chain_arch(n_tets=n, span=span, width=0.12, name=name), folder / f"{name}.json")
+        save_document(tet_chain_arch(n_tets=n, span=span, width=WIDTH, name=name), folder / f"{name}.json")
         variants.append({"name": name, "design": f"{name}.json", "parameters": {"n_tets": n, "span_m": span}})
     manifest = folder / "manifest.json"
     manifest.write_text(json.dumps({"version": 1, "variants": variants}, indent=1))
@@ -139,7 +142,7 @@ def main() -> int:
     ap.add_argument("--time-limit", type=float, default=120.0)
     from barcli.importers.benchmark import default_cases_dir
 
-    ap.add_argument("--cases", default="IA_Arch_subset_4_tets,SP_arch")
+    ap.add_argument("--cases", default="IA_Arch_subset_4_tets,SP_column,topopt-101_tiny")
     ap.add_argument("--cases-dir", type=Path, default=default_cases_dir(), help="folder holding cases.json")
     ap.add_argument("--skip-sweep", action="store_true")
     ap.add_argument("--skip-portfolio", action="store_true")
