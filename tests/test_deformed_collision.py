@@ -133,3 +133,30 @@ def test_barcli_check_finds_the_collision_with_the_sagged_tip_in_a_plan():
         assert len(hits) == 1 and hits[0].step == 1 and "held element 1" in hits[0].message \
             and "element 0" in hits[0].message, [p.line() for p in rep.problems]
         assert hits[0].time > 0.0                       # not at the start: where the bar reaches the tip
+
+
+def test_bar_poses_of_every_bar_of_an_arch_agree_with_its_chord_bar_by_bar():
+    """The poses made for all bars at once (one displacement operator per design) against each bar's own
+    ``DeformedStructure.chord`` (displaced ends, deviation, tilt: computed point by point in barcli.fea)."""
+    from barcli.examples import tet_chain_arch
+
+    net = tet_chain_arch(n_tets=3, span=0.8, width=0.15)
+    model = StructuralModel.from_network(net)
+    part = sorted(b.id for b in net.bars)[:9]
+    poses = DeformedPoses(model, net)(part)
+    shape = model.deformed(part)
+    assert sorted(poses) == part
+    sagged = 0.0
+    for b in part:
+        ch, bar, pose = shape.chord(b), net.bar(b), poses[b]
+        np.testing.assert_allclose(pose.start, ch.start, atol=1e-15)
+        np.testing.assert_allclose(pose.end, ch.end, atol=1e-15)
+        stretch = max(0.0, 0.5 * (np.linalg.norm(ch.end - ch.start) - bar.axis.length))
+        # (chord takes the tilt through arccos, good to ~1e-12 m here)
+        assert pose.grow == pytest.approx(ch.deviation + stretch + bar.radius * np.sin(ch.tilt), rel=0, abs=1e-12)
+        for j, slack in pose.joint_slack.items():        # the joint's contact point moved by (slack - grow)
+            side = net.joints[j].bars.index(b)
+            p = np.asarray(net.joints[j].points[side])
+            assert slack - pose.grow == pytest.approx(np.linalg.norm(shape.displacement(b, p)), rel=1e-9, abs=1e-15)
+        sagged = max(sagged, float(np.linalg.norm(ch.end - np.asarray(bar.axis.end))))
+    assert sagged > 2e-6                                 # the partial arch does sag (m)

@@ -51,8 +51,7 @@ class DeformedShape(Protocol):
     ``bars`` maps bar id -> an object with ``node_points`` ((n, 3) m, its mesh nodes)."""
 
     bars: Mapping[int, object]
-
-    def displacement(self, bar: int, points): ...
+    nodal_displacements: np.ndarray     # (n_nodes, 6) m, rad, of the model's mesh
 
 
 class DeformingModel(Protocol):
@@ -60,40 +59,97 @@ class DeformingModel(Protocol):
 
     def deformed(self, elements) -> DeformedShape: ...
 
+    def chain_points(self, bar: int) -> np.ndarray: ...
+
+    def axis_operator(self, points_of_bars): ...
+
+
+class BarStations:
+    """The fixed points of every bar of a design at which its deformed shape is sampled (``STATIONS``
+    axis stations, its mesh nodes, its joint contact points) and their displacement operator
+    (``barcli.fea.AxisOperator``): made once per design, it turns any partial structure's analysis
+    into bar poses with a few array operations over all its bars at once."""
+
+    def __init__(self, model: DeformingModel, network: BarNetwork, stations: int = STATIONS) -> None:
+        net = network.in_metres()
+        self.stations = int(stations)
+        contacts: dict[int, list[tuple[int, np.ndarray]]] = {}
+        for j, jt in enumerate(net.joints):
+            for side in (0, 1):
+                contacts.setdefault(jt.bars[side], []).append((j, np.asarray(jt.points[side], float)))
+        t = np.linspace(0.0, 1.0, self.stations)[:, None]
+        self.index = {}                          # bar id -> row in the per-bar arrays
+        pts, axis_rows, curve_rows, c_rows, c_bar, c_joint = [], [], [], [], [], []
+        lengths, radii = [], []
+        nodes = {b.id: np.asarray(model.chain_points(b.id), float) for b in net.bars}
+        n_curve = self.stations + max(len(v) for v in nodes.values())
+        row = 0
+        for bar in net.bars:
+            b = bar.id
+            p0, p1 = np.asarray(bar.axis.start, float), np.asarray(bar.axis.end, float)
+            own = contacts.get(b, [])
+            P = np.vstack([p0 + t * (p1 - p0), nodes[b]] + [p[None, :] for _, p in own])
+            pts.append(P)
+            n_axis = self.stations + len(nodes[b])
+            axis_rows.append(row + np.arange(self.stations))
+            # the stations and mesh nodes, padded with the first station (adds nothing to a maximum)
+            curve_rows.append(row + np.r_[np.arange(n_axis), np.zeros(n_curve - n_axis, dtype=np.int64)])
+            for i, (j, _) in enumerate(own):
+                c_rows.append(row + n_axis + i)
+                c_bar.append(len(self.index))
+                c_joint.append(j)
+            self.index[b] = len(self.index)
+            lengths.append(bar.axis.length)
+            radii.append(bar.radius)
+            row += len(P)
+        self.op = model.axis_operator([(bar.id, P) for bar, P in zip(net.bars, pts)])
+        self.points = np.vstack(pts)
+        self.row_bar = np.concatenate([np.full(len(P), k) for k, P in enumerate(pts)])
+        self.axis_rows = np.array(axis_rows)
+        self.curve_rows = np.array(curve_rows)
+        self.contact_rows, self.contact_bar = np.array(c_rows, dtype=np.int64), np.array(c_bar, dtype=np.int64)
+        self.contact_joint = np.array(c_joint, dtype=np.int64)
+        self.length, self.radius = np.array(lengths), np.array(radii)
+
+    def poses(self, shape: DeformedShape) -> dict[int, BarPose]:
+        """The ``BarPose`` of every bar of a deformed partial structure (see the module doc)."""
+        ids = [int(b) for b in shape.bars]
+        if not ids:
+            return {}
+        sel = np.array([self.index[b] for b in ids])
+        on = np.zeros(len(self.index), dtype=bool)
+        on[sel] = True
+        rows = on[self.row_bar]
+        u = np.zeros_like(self.points)
+        u[rows] = self.op.rows(rows).apply(shape.nodal_displacements)
+        moved = self.points + u
+        axis = moved[self.axis_rows[sel]]                      # (n, stations, 3)
+        curve = moved[self.curve_rows[sel]]                    # (n, k, 3)
+        a, e = axis[:, 0], axis[:, -1]
+        d = e - a
+        Lc = np.linalg.norm(d, axis=1)
+        x = d / Lc[:, None]
+        rel = curve - a[:, None]
+        s = np.clip(np.einsum("nkc,nc->nk", rel, x), 0.0, Lc[:, None])
+        deviation = np.linalg.norm(rel - s[..., None] * x[:, None], axis=2).max(axis=1)
+        seg = np.diff(axis, axis=1)
+        seg /= np.linalg.norm(seg, axis=2)[..., None]
+        sin_tilt = np.linalg.norm(np.cross(seg, x[:, None]), axis=2).max(axis=1)
+        grow = deviation + np.maximum(0.0, 0.5 * (Lc - self.length[sel])) + self.radius[sel] * sin_tilt
+        at = {int(k): i for i, k in enumerate(sel)}
+        slack: dict[int, dict[int, float]] = {b: {} for b in ids}
+        cm = on[self.contact_bar]
+        moves = np.linalg.norm(u[self.contact_rows[cm]], axis=1)
+        for bk, j, mv in zip(self.contact_bar[cm], self.contact_joint[cm], moves):
+            i = at[int(bk)]
+            slack[ids[i]][int(j)] = float(mv) + float(grow[i])
+        return {b: BarPose(start=a[i], end=e[i], grow=float(grow[i]), joint_slack=slack[b]) for i, b in enumerate(ids)}
+
 
 def bar_poses(shape: DeformedShape, network: BarNetwork, stations: int = STATIONS) -> dict[int, BarPose]:
-    """The ``BarPose`` of every bar of a deformed partial structure (see the module doc): per bar one
-    displacement query of its ``stations`` axis stations, mesh nodes and joint contact points."""
-    net = network.in_metres()
-    contacts: dict[int, list[tuple[int, np.ndarray]]] = {}
-    for j, jt in enumerate(net.joints):
-        for side in (0, 1):
-            if jt.bars[side] in shape.bars:
-                contacts.setdefault(jt.bars[side], []).append((j, np.asarray(jt.points[side], float)))
-    t = np.linspace(0.0, 1.0, stations)[:, None]
-    out = {}
-    for b, db in shape.bars.items():
-        bar = net.bar(b)
-        p0, p1 = np.asarray(bar.axis.start, float), np.asarray(bar.axis.end, float)
-        own = contacts.get(int(b), [])
-        pts = np.vstack([p0 + t * (p1 - p0), np.asarray(db.node_points, float).reshape(-1, 3)]
-                        + [p[None, :] for _, p in own])
-        u = np.asarray(shape.displacement(b, pts), float)
-        moved = pts + u
-        n_axis = stations + len(db.node_points)
-        axis, curve = moved[:stations], moved[:n_axis]
-        a, e = axis[0], axis[-1]
-        d = e - a
-        Lc = float(np.linalg.norm(d))
-        x = d / Lc
-        s = np.clip((curve - a) @ x, 0.0, Lc)
-        deviation = float(np.linalg.norm(curve - a - np.outer(s, x), axis=1).max())
-        seg = np.diff(axis, axis=0)
-        sin_tilt = float(np.linalg.norm(np.cross(seg / np.linalg.norm(seg, axis=1)[:, None], x), axis=1).max())
-        grow = deviation + max(0.0, 0.5 * (Lc - bar.axis.length)) + bar.radius * sin_tilt
-        slack = {j: float(np.linalg.norm(u[n_axis + k])) + grow for k, (j, _) in enumerate(own)}
-        out[int(b)] = BarPose(start=a, end=e, grow=grow, joint_slack=slack)
-    return out
+    """The ``BarPose`` of every bar of a deformed partial structure (see the module doc); for many
+    structures of one design, make its ``BarStations`` once."""
+    return BarStations(shape.model, network, stations).poses(shape)
 
 
 class DeformedPoses:
@@ -108,6 +164,7 @@ class DeformedPoses:
         self.network = network.in_metres()
         self.cache_limit = int(cache_limit)
         self._cache: dict[frozenset, Optional[dict[int, BarPose]]] = {}
+        self._stations: Optional[BarStations] = None
         self.computed = 0
         self.seconds = 0.0
 
@@ -120,7 +177,10 @@ class DeformedPoses:
         out: Optional[dict[int, BarPose]] = None
         if key:
             try:
-                out = bar_poses(self.model.deformed(sorted(key)), self.network)
+                shape = self.model.deformed(sorted(key))
+                if self._stations is None:
+                    self._stations = BarStations(self.model, self.network)
+                out = self._stations.poses(shape)
             except StructureError:      # infeasible (floating, a mechanism): no deformed shape
                 out = None
         if len(self._cache) >= self.cache_limit:

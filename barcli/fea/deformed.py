@@ -125,6 +125,11 @@ class DeformedStructure:
     result: "FEAResult"
     bars: dict[int, DeformedBar]
 
+    @property
+    def nodal_displacements(self) -> Optional[np.ndarray]:
+        """(n_nodes, 6) m, rad: every mesh node's translation and rotation (NaN off the partial structure)."""
+        return self.result.displacements
+
     def _bar(self, bar: int) -> DeformedBar:
         try:
             return self.bars[int(bar)]
@@ -137,58 +142,11 @@ class DeformedStructure:
         Points are projected onto the bar's design axis; between mesh nodes the displacement is
         interpolated (module doc: ``"linear"`` or ``"hermite"``), beyond the end nodes rigidly.
         """
-        if interpolation not in ("linear", "hermite"):
-            raise ValueError("interpolation must be 'linear' or 'hermite'")
         db = self._bar(bar)
         p = np.asarray(points, dtype=float)
         one = p.ndim == 1
-        p = np.atleast_2d(p)
-        ch = db.chain
-        s = (p - ch.origin) @ ch.axis
-        out = np.zeros((len(p), 3))
-        first, last = ch.s[0], ch.s[-1]
-        before, after = s < first, s > last
-        for mask, i in ((before, 0), (after, -1)):     # rigid overhang beyond an end node
-            if mask.any():
-                off = (s[mask] - ch.s[i])[:, None] * ch.axis[None, :]
-                out[mask] = db.node_displacements[i] + np.cross(db.node_rotations[i], off)
-        inside = ~(before | after)
-        if inside.any():
-            si = s[inside]
-            seg = np.clip(np.searchsorted(ch.s, si, side="right") - 1, 0, len(ch.s) - 2)
-            if interpolation == "linear":
-                L = ch.s[seg + 1] - ch.s[seg]
-                xi = np.where(L > 0, (si - ch.s[seg]) / np.where(L > 0, L, 1.0), 0.0)[:, None]
-                out[inside] = (1 - xi) * db.node_displacements[seg] + xi * db.node_displacements[seg + 1]
-            else:
-                out[inside] = self._hermite(db, seg, si)
+        out = axis_operator(self.model.mesh, db.chain, np.atleast_2d(p), interpolation).apply_chain(db)
         return out[0] if one else out
-
-    def _hermite(self, db: DeformedBar, seg: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """The Euler-Bernoulli field of each segment: Hermite on nodal values + own-weight bubble (module doc)."""
-        mesh = self.model.mesh
-        ch = db.chain
-        e = ch.elements[seg]
-        i_node = np.where(ch.flipped[seg], seg + 1, seg)         # chain positions of the element's node i / j
-        j_node = np.where(ch.flipped[seg], seg, seg + 1)
-        pi, pj = mesh.points[mesh.ends[e, 0]], mesh.points[mesh.ends[e, 1]]
-        R, L = local_axes(pi, pj)                                  # rows: local x, y, z
-        xi = np.clip((s - ch.s[i_node]) / (ch.s[j_node] - ch.s[i_node]), 0.0, 1.0)
-        ui = np.einsum("nij,nj->ni", R, db.node_displacements[i_node])
-        uj = np.einsum("nij,nj->ni", R, db.node_displacements[j_node])
-        ti = np.einsum("nij,nj->ni", R, db.node_rotations[i_node])
-        tj = np.einsum("nij,nj->ni", R, db.node_rotations[j_node])
-        A, Iy, Iz, _, E, _ = mesh.props[e].T
-        q = np.einsum("nij,j->ni", R, GRAVITY_DIR) * mesh.weight[e][:, None]   # N/m, local
-        n1, n2 = 1 - 3 * xi**2 + 2 * xi**3, L * (xi - 2 * xi**2 + xi**3)
-        n3, n4 = 3 * xi**2 - 2 * xi**3, L * (xi**3 - xi**2)
-        bubble = L**4 * xi**2 * (1 - xi) ** 2 / 24.0
-        loc = np.empty((len(s), 3))
-        loc[:, 0] = (1 - xi) * ui[:, 0] + xi * uj[:, 0] + q[:, 0] * L**2 * xi * (1 - xi) / (2 * E * A)
-        # local y: dv/dx = rz; local z: dw/dx = -ry (element.py's sign convention)
-        loc[:, 1] = n1 * ui[:, 1] + n2 * ti[:, 2] + n3 * uj[:, 1] + n4 * tj[:, 2] + q[:, 1] * bubble / (E * Iz)
-        loc[:, 2] = n1 * ui[:, 2] - n2 * ti[:, 1] + n3 * uj[:, 2] - n4 * tj[:, 1] + q[:, 2] * bubble / (E * Iy)
-        return np.einsum("nji,nj->ni", R, loc)
 
     def displaced(self, bar: int, points, interpolation: Interpolation = "hermite") -> np.ndarray:
         """Where the FEA puts points of ``bar``'s axis (m): ``points + displacement(...)``."""
@@ -293,3 +251,120 @@ def deformed_structure(model: "StructuralModel", result: "FEAResult", present_ba
         bars[int(b)] = DeformedBar(chain=ch, node_points=model.mesh.points[ch.nodes].copy(),
                                    node_displacements=d[:, :3].copy(), node_rotations=d[:, 3:].copy())
     return DeformedStructure(model=model, result=result, bars=bars)
+
+
+@dataclass(frozen=True)
+class AxisOperator:
+    """The displacement of fixed points on bar axes as an affine map of the mesh's nodal values.
+
+    The interpolated field (module doc) is linear in the translations and rotations of the two
+    nodes around each point, plus the segment's own-weight deflection: u_p = sum_k (Dd[p, k] d_k +
+    Dr[p, k] theta_k) + c_p over the nodes ``nodes[p]``. Made once for a set of points, it gives their
+    displacements in any partial structure with two tensor contractions, for many bars at once.
+    """
+
+    nodes: np.ndarray     # (m, 2) mesh node indices around each point
+    Dd: np.ndarray        # (m, 2, 3, 3) translation of a node -> displacement of the point
+    Dr: np.ndarray        # (m, 2, 3, 3) rotation (rad) of a node -> displacement of the point (m)
+    c: np.ndarray         # (m, 3) m, the segment's own-weight deflection at the point
+
+    def apply(self, displacements: np.ndarray) -> np.ndarray:
+        """(m, 3) m from the mesh's (n_nodes, 6) nodal displacements (an analysis result's)."""
+        u = displacements[self.nodes]                              # (m, 2, 6)
+        return (np.einsum("mkab,mkb->ma", self.Dd, u[..., :3]) + np.einsum("mkab,mkb->ma", self.Dr, u[..., 3:])
+                + self.c)
+
+    def apply_chain(self, db: DeformedBar) -> np.ndarray:
+        """(m, 3) m from one bar's own nodal values."""
+        k = np.searchsorted(np.sort(db.chain.nodes), self.nodes)
+        k = np.argsort(db.chain.nodes)[k]                          # chain position of each node
+        d, r = db.node_displacements[k], db.node_rotations[k]
+        return np.einsum("mkab,mkb->ma", self.Dd, d) + np.einsum("mkab,mkb->ma", self.Dr, r) + self.c
+
+    def rows(self, mask: np.ndarray) -> "AxisOperator":
+        """The operator of the points ``mask`` selects."""
+        return AxisOperator(self.nodes[mask], self.Dd[mask], self.Dr[mask], self.c[mask])
+
+    @staticmethod
+    def stack(ops: "list[AxisOperator]") -> "AxisOperator":
+        """One operator for the points of several, rows in order."""
+        return AxisOperator(*(np.concatenate([getattr(o, f) for o in ops]) for f in ("nodes", "Dd", "Dr", "c")))
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """(m, 3, 3) [v]x, so that [v]x w = v x w."""
+    S = np.zeros(v.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return S
+
+
+def axis_operator(mesh: Mesh, chain: BarChain, points: np.ndarray,
+                  interpolation: Interpolation = "hermite") -> AxisOperator:
+    """The :class:`AxisOperator` of ``points`` (m, (m, 3)) on one bar's axis (its mesh node chain).
+
+    Points are projected onto the bar's design axis; beyond the chain's end nodes the bar moves
+    rigidly with the end node (d + theta x offset); between two nodes the field is linear
+    (``"linear"``) or the Euler-Bernoulli field of the segment (``"hermite"``, module doc).
+    """
+    if interpolation not in ("linear", "hermite"):
+        raise ValueError("interpolation must be 'linear' or 'hermite'")
+    p = np.atleast_2d(np.asarray(points, dtype=float))
+    m = len(p)
+    ch = chain
+    s = (p - ch.origin) @ ch.axis
+    nodes = np.zeros((m, 2), dtype=np.int64)
+    Dd = np.zeros((m, 2, 3, 3))
+    Dr = np.zeros((m, 2, 3, 3))
+    c = np.zeros((m, 3))
+    before, after = s < ch.s[0], s > ch.s[-1]
+    for mask, i in ((before, 0), (after, -1)):     # rigid overhang beyond an end node
+        if mask.any():
+            off = (s[mask] - ch.s[i])[:, None] * ch.axis[None, :]
+            nodes[mask] = ch.nodes[i]
+            Dd[mask, 0] = np.eye(3)
+            Dr[mask, 0] = -_skew(off)                # theta x off = -[off]x theta
+    inside = ~(before | after)
+    if inside.any():
+        si = s[inside]
+        seg = np.clip(np.searchsorted(ch.s, si, side="right") - 1, 0, len(ch.s) - 2)
+        if interpolation == "linear":
+            L = ch.s[seg + 1] - ch.s[seg]
+            xi = np.where(L > 0, (si - ch.s[seg]) / np.where(L > 0, L, 1.0), 0.0)
+            nodes[inside] = np.stack([ch.nodes[seg], ch.nodes[seg + 1]], axis=1)
+            Dd[inside, 0] = (1 - xi)[:, None, None] * np.eye(3)
+            Dd[inside, 1] = xi[:, None, None] * np.eye(3)
+        else:
+            nodes[inside], Dd[inside], Dr[inside], c[inside] = _hermite_blocks(mesh, ch, seg, si)
+    return AxisOperator(nodes, Dd, Dr, c)
+
+
+def _hermite_blocks(mesh: Mesh, ch: BarChain, seg: np.ndarray, s: np.ndarray):
+    """Nodes and blocks of each point's segment field: cubic Hermite on the nodal values (local y:
+    dv/dx = rz; local z: dw/dx = -ry, element.py's sign convention), linear axial, plus the
+    clamped-clamped deflection of the segment's own weight (module doc)."""
+    e = ch.elements[seg]
+    i_node = np.where(ch.flipped[seg], seg + 1, seg)         # chain positions of the element's node i / j
+    j_node = np.where(ch.flipped[seg], seg, seg + 1)
+    pi, pj = mesh.points[mesh.ends[e, 0]], mesh.points[mesh.ends[e, 1]]
+    R, L = local_axes(pi, pj)                                  # rows: local x, y, z
+    xi = np.clip((s - ch.s[i_node]) / (ch.s[j_node] - ch.s[i_node]), 0.0, 1.0)
+    A, Iy, Iz, _, E, _ = mesh.props[e].T
+    n1, n2 = 1 - 3 * xi**2 + 2 * xi**3, L * (xi - 2 * xi**2 + xi**3)
+    n3, n4 = 3 * xi**2 - 2 * xi**3, L * (xi**3 - xi**2)
+    m = len(s)
+    Ld = np.zeros((m, 2, 3, 3))     # local: loc = Ld R d + Lr R theta (+ own weight)
+    Lr = np.zeros((m, 2, 3, 3))
+    Ld[:, 0, 0, 0], Ld[:, 0, 1, 1], Ld[:, 0, 2, 2] = 1 - xi, n1, n1
+    Ld[:, 1, 0, 0], Ld[:, 1, 1, 1], Ld[:, 1, 2, 2] = xi, n3, n3
+    Lr[:, 0, 1, 2], Lr[:, 0, 2, 1] = n2, -n2
+    Lr[:, 1, 1, 2], Lr[:, 1, 2, 1] = n4, -n4
+    Rt = np.swapaxes(R, 1, 2)
+    Dd = np.einsum("mab,mkbc,mcd->mkad", Rt, Ld, R)
+    Dr = np.einsum("mab,mkbc,mcd->mkad", Rt, Lr, R)
+    q = np.einsum("nij,j->ni", R, GRAVITY_DIR) * mesh.weight[e][:, None]   # N/m, local
+    bubble = L**4 * xi**2 * (1 - xi) ** 2 / 24.0
+    loc = np.stack([q[:, 0] * L**2 * xi * (1 - xi) / (2 * E * A), q[:, 1] * bubble / (E * Iz),
+                    q[:, 2] * bubble / (E * Iy)], axis=1)
+    nodes = np.stack([ch.nodes[i_node], ch.nodes[j_node]], axis=1)
+    return nodes, Dd, Dr, np.einsum("nji,nj->ni", R, loc)

@@ -22,7 +22,7 @@ from .condense import condense
 from .solver import NotPositiveDefinite, make_solver
 
 if TYPE_CHECKING:
-    from .deformed import DeformedStructure
+    from .deformed import AxisOperator, DeformedStructure
 
 GRAVITY_DIR = np.array([0.0, 0.0, -1.0])
 CACHE_LIMIT = 200_000  # cached max displacements (per set of bars) before the cache starts afresh
@@ -450,6 +450,20 @@ class StructuralModel:
 
             self._chains = bar_chains(self.mesh)
         return self._chains
+
+    def chain_points(self, bar: int) -> np.ndarray:
+        """(n, 3) m: design positions of the mesh nodes on ``bar``'s axis, from its start to its end."""
+        return self.mesh.points[self.chains()[self.bar_index[int(bar)]].nodes]
+
+    def axis_operator(self, points_of_bars, interpolation: str = "hermite") -> "AxisOperator":
+        """The displacement operator (:class:`barcli.fea.deformed.AxisOperator`) of points on bar axes:
+        ``points_of_bars`` is a sequence of (bar id, (m, 3) points, m); rows follow it in order. Its
+        ``apply(shape.nodal_displacements)`` gives their displacements in any partial structure."""
+        from .deformed import AxisOperator, axis_operator
+
+        chains = self.chains()
+        return AxisOperator.stack([axis_operator(self.mesh, chains[self.bar_index[int(b)]], np.asarray(P, float),
+                                                 interpolation) for b, P in points_of_bars])
 
     def deformed(self, elements: Iterable[int]) -> "DeformedStructure":
         """Deformed geometry (m) of the partial structure made of bar ids ``elements`` under self-weight.
