@@ -10,7 +10,8 @@ with CollisionWorld(cell, network) as world:
 """
 
 from .deformed import BarPose, DeformedPoses, bar_poses
-from .contact import CLEAR, CONTACT_KINDS, Contact, ContactKind, ContactRule, JointContacts
+from .contact import (CLEAR, CONTACT_KINDS, CROSSING_ZONE, Contact, ContactKind, ContactRule, JointContacts,
+                      crossing_contacts)
 from .world import (
     PLANNER_MARGIN,
     DEFAULT_ANGLE_STEP,
@@ -21,6 +22,6 @@ from .world import (
     PairDistance,
 )
 
-__all__ = ["BarPose", "CLEAR", "CONTACT_KINDS", "Contact", "ContactKind", "ContactRule", "CollisionWorld",
+__all__ = ["BarPose", "CLEAR", "CONTACT_KINDS", "CROSSING_ZONE", "Contact", "ContactKind", "ContactRule", "CollisionWorld",
            "DEFAULT_ANGLE_STEP", "DEFAULT_RESOLUTION", "DeformedPoses", "JointContacts", "NOZZLE_LINK", "PLANNER_MARGIN",
-           "PairDistance", "TOOL_LINK", "bar_poses"]
+           "PairDistance", "TOOL_LINK", "bar_poses", "crossing_contacts"]

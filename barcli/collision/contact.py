@@ -15,7 +15,9 @@ mode) and by ``barcli check`` (exact closest points); each phase of an action te
   gripper opens around the bar and slides off it): as ``clear``, except that the tool may touch the
   element just placed;
 - ``nozzle`` (extrusion approach, print and retreat): the cell's declared nozzle tip may touch the
-  element being printed and the elements meeting at its current node; no other tool part, and no
+  element being printed, the elements meeting at its current node and, within ``CROSSING_ZONE`` of
+  the crossing, an element it crosses closer than the sum of their radii (filaments printed that
+  close fuse: the pair touches by design there, ``crossing_contacts``); no other tool part, and no
   robot link, touches any element, obstacle or the floor (distance >= 0: issue 13 names no clearance
   for these phases), the element being or just printed included.
 
@@ -31,7 +33,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from ..model import BarNetwork, segment_segment_distances
+from ..model import BarNetwork, Crossing, crossings, segment_segment_distances
 
 ContactKind = Literal["clear", "insert", "release", "nozzle"]
 CONTACT_KINDS: tuple[str, ...] = ("clear", "insert", "release", "nozzle")
@@ -40,6 +42,8 @@ DEFAULT_CLEARANCE = 0.001  # m
 DEFAULT_INSERTION_LENGTH = 0.01  # m
 DEFAULT_CONTACT_TOLERANCE = 0.00005  # m
 NODE_ZONE = 0.01  # m: a nozzle-tip contact within this of a node is "at" the node
+CROSSING_ZONE = NODE_ZONE  # m: ... within this of a crossing's closest point on the crossed element, "at" it
+PARALLEL_SIN = 1e-3  # bars whose axes make a smaller angle (sin) lie along each other: no crossing point
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,7 @@ class JointContacts:
             self._points.setdefault(tuple(sorted(j.bars)), []).extend(np.asarray(p, dtype=float) for p in j.points)
         self._overlap: dict[tuple[int, int], float] = {}
         self._nodes = {n.id: np.asarray(n.point, dtype=float) for n in (network.nodes or [])}
+        self._crossings: Optional[dict[tuple[int, int], Crossing]] = None  # made on first use
 
     def joined(self, a: int, b: int) -> bool:
         return b in self._neigh.get(a, ())
@@ -165,11 +170,43 @@ class JointContacts:
                 return True
         return False
 
+    def crossings(self) -> dict[tuple[int, int], Crossing]:
+        """The network's crossings that touch by design (``crossing_contacts``), by bar pair (a < b)."""
+        if self._crossings is None:
+            self._crossings = crossing_contacts(self.network)
+        return self._crossings
 
-def near_unjoined_pairs(network: BarNetwork, rule: ContactRule) -> list[tuple[int, int, float]]:
+    def at_crossing(self, printed: int, other: int, point: np.ndarray, margin: float = 0.0) -> bool:
+        """Is ``point`` (m, on ``other``) within ``CROSSING_ZONE - margin`` of where the element ``printed``
+        crosses ``other`` (their axes' closest point on ``other``)? ``margin`` (m): the planner's inflated
+        shapes report points up to that far from the true surface, so it asks for that much less."""
+        c = self.crossings().get((min(printed, other), max(printed, other)))
+        if c is None:
+            return False
+        on_other = np.asarray(c.points[0] if c.bars[0] == other else c.points[1], dtype=float)
+        return float(np.linalg.norm(np.asarray(point, dtype=float) - on_other)) <= CROSSING_ZONE - margin
+
+
+def crossing_contacts(network: BarNetwork) -> dict[tuple[int, int], Crossing]:
+    """Pairs of elements that touch by design at a crossing (the nozzle rule; ``barcli.model.crossings``:
+    neither joined nor sharing a node, axes closer than the sum of their radii), by bar pair (a < b).
+    Pairs along each other (axes within ``PARALLEL_SIN``) have no one crossing point and are left out."""
+    bars = {b.id: b for b in network.bars}
+    out = {}
+    for c in crossings(network):
+        A, B = bars[c.bars[0]], bars[c.bars[1]]
+        u = np.asarray(A.axis.end, float) - np.asarray(A.axis.start, float)
+        v = np.asarray(B.axis.end, float) - np.asarray(B.axis.start, float)
+        if float(np.linalg.norm(np.cross(u, v))) > PARALLEL_SIN * float(np.linalg.norm(u) * np.linalg.norm(v)):
+            out[c.bars] = c
+    return out
+
+
+def near_unjoined_pairs(network: BarNetwork, rule: ContactRule, skip=()) -> list[tuple[int, int, float]]:
     """Pairs of bars not joined whose axis capsules the design puts closer than ``clearance``: (a, b,
-    capsule gap m), a < b, sorted. A capsule contains its cylinder, so the pairs whose cylinders are
-    that close are among these (``CollisionWorld.design_conflicts`` measures the cylinders)."""
+    capsule gap m), a < b, sorted; pairs in ``skip`` ((a, b), a < b: touching by design) left out. A capsule
+    contains its cylinder, so the pairs whose cylinders are that close are among these
+    (``CollisionWorld.design_conflicts`` measures the cylinders)."""
     from ..model import segment_segment_distances as ssd
 
     bars = list(network.bars)
@@ -184,6 +221,6 @@ def near_unjoined_pairs(network: BarNetwork, rule: ContactRule) -> list[tuple[in
         gap = ssd(P0[i], P1[i], P0[i + 1:], P1[i + 1:])[0] - r[i] - r[i + 1:]
         for k in np.nonzero(gap < rule.clearance)[0]:
             a, b = bars[i].id, bars[i + 1 + int(k)].id
-            if b not in neigh.get(a, ()):
+            if b not in neigh.get(a, ()) and (min(a, b), max(a, b)) not in skip:
                 out.append((min(a, b), max(a, b), float(gap[k])))
     return sorted(out)

@@ -624,7 +624,8 @@ class CollisionWorld:
             return None
         elif ct.kind == "nozzle":
             if a == self.robot and la == self._nozzle_link and eb is not None and ct.element is not None \
-                    and self._jc.at_node(ct.element, eb, np.asarray(point_b)):
+                    and (self._jc.at_node(ct.element, eb, np.asarray(point_b))
+                         or self._jc.at_crossing(ct.element, eb, point_b, margin=self.inflate)):
                 return None
             return 0.0  # while printing nothing else touches what is built (issue 13 names no clearance there)
         return float(self.rule.clearance)
@@ -864,15 +865,15 @@ class CollisionWorld:
                 return False
         return True
 
-    def design_conflicts(self) -> list[tuple[int, int, float]]:
+    def design_conflicts(self, skip=()) -> list[tuple[int, int, float]]:
         """Pairs of bars that are not joined but that the design itself puts closer than ``clearance``
         (the planner's world: than its inflation, clearance + margin): (a, b, gap m) by the exact distance
-        of their cylinders, a < b. The one of each pair placed second can never keep the rule at its own
-        final pose."""
+        of their cylinders, a < b; pairs in ``skip`` (touching by design) left out. The one of each pair
+        placed second can never keep the rule at its own final pose."""
         c = self._cid
         limit = self.rule.clearance if self.exact else self.inflate
         out = []
-        for a, b, _ in near_unjoined_pairs(self.network, ContactRule(limit)):
+        for a, b, _ in near_unjoined_pairs(self.network, ContactRule(limit), skip):
             bodies = []
             for e in (a, b):
                 bodies.append(pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=self._bar_shape[e],

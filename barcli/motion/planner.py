@@ -16,7 +16,8 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from ..collision import DEFAULT_ANGLE_STEP, DEFAULT_RESOLUTION, CollisionWorld, ContactRule, DeformedPoses
+from ..collision import (DEFAULT_ANGLE_STEP, DEFAULT_RESOLUTION, CollisionWorld, ContactRule, DeformedPoses,
+                         crossing_contacts)
 from ..errors import PlanningError
 from ..model import BarNetwork, PlanRequest, RobotCell
 from ..robot import RobotKinematics
@@ -117,7 +118,9 @@ class MotionPlanner:
             rule = self.world.rule
             out: dict[int, list[str]] = {}
             scale = rule.clearance / self.world.inflate if self.world.inflate > 0 else 1.0
-            for a, b, gap in self.world.design_conflicts():
+            # extrusion: filaments crossing closer than their radii fuse there, touching by design
+            skip = crossing_contacts(self.network) if self.request.process == "extrusion" else ()
+            for a, b, gap in self.world.design_conflicts(skip):
                 why = (f"elements {a} and {b} are {gap * 1000:.3f} mm apart in the design and not joined: the one "
                        f"placed second cannot keep the clearance {rule.clearance * 1000:.3f} mm (the planner keeps "
                        f"{self.world.inflate * 1000:.3f} mm) at its final pose (join them, move them apart, or plan "

@@ -28,7 +28,7 @@ def check_penetration(d: DesignView) -> None:
     a crossing in the middle of both bars is an error; a bar end grazing another bar (its axis
     end stays outside the other's solid) or two bar ends meeting is a warning (odd but plannable).
     For extrusion a crossing (or an end printed into another filament) is a warning: the
-    filaments fuse there (``barcli.model.crossings`` lists such pairs for the collision rule).
+    filaments fuse there (the collision rule's ``crossing_contacts`` treats them as touching at the crossing).
     """
     net, bars, P, Q, R, idx, joined = d.net, d.net.bars, d.P, d.Q, d.R, d.idx, d.joined
     n = len(bars)
@@ -115,8 +115,9 @@ def _fused(d: DesignView, path: str, ia: int, ib: int, dd: float, pp: float, dia
     """Extrusion elements ia, ib (ids) with no shared node whose axes pass dd (m) apart, closer than
     ``diameter`` (the sum of their radii): the printed filaments fuse there (a warning)."""
     d.out.warn(path, f"elements {ia} and {ib} pass {_mm(dd)} apart without a shared node, closer than the "
-               f"filament diameter ({_mm(diameter)}; overlap {_mm(pp)}): printed, they fuse at the crossing; "
-               "add a node there if they should be joined, move one apart if they should not touch.",
+               f"filament diameter ({_mm(diameter)}; overlap {_mm(pp)}): printed, they fuse at the crossing (the "
+               "planner lets the nozzle tip touch the crossed element there); add a node there if they should "
+               "be joined, move one apart if they should not touch.",
                "filaments-fuse")
 
 
