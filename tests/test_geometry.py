@@ -70,6 +70,20 @@ def test_segment_segment_distances_broadcast_over_leading_axes() -> None:
         assert d[a, b] == pytest.approx(_brute_distance(P1[a], Q1[a], P2[b], Q2[b]), abs=1e-7)
 
 
+def test_segment_segment_distances_one_pair_path() -> None:
+    """One pair of (3,) arrays takes a plain-float path: the brute-force distance, and the same bits as
+    the pair inside a batch (so the contact rule's one-pair queries agree with batched ones)."""
+    P1, Q1, P2, Q2 = _random_segments(240, 7)
+    d, s, t = segment_segment_distances(P1, Q1, P2, Q2)
+    for m in range(240):
+        one = segment_segment_distances(P1[m], Q1[m], P2[m], Q2[m])
+        assert all(np.shape(x) == () for x in one)
+        assert (float(one[0]), float(one[1]), float(one[2])) == (d[m], s[m], t[m]), m
+    for m in (0, 3, 5, 7, 100):
+        assert float(segment_segment_distances(P1[m], Q1[m], P2[m], Q2[m])[0]) == pytest.approx(
+            _brute_distance(P1[m], Q1[m], P2[m], Q2[m]), abs=1e-7)
+
+
 def test_point_segment_distances_analytic() -> None:
     a = np.array([[0.0, 0, 0]] * 4)
     b = np.array([[1.0, 0, 0]] * 3 + [[0.0, 0, 0]])  # the last segment is a point

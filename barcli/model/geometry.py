@@ -8,6 +8,7 @@ Lengths are metres once a document is loaded (see ``BarNetwork.in_metres``).
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 import numpy as np
@@ -196,6 +197,8 @@ def segment_segment_distances(p1: Any, q1: Any, p2: Any, q2: Any) -> tuple[np.nd
     a segment of zero length is a point. Ericson, Real-Time Collision Detection, 5.1.9.
     """
     p1, q1, p2, q2 = (np.asarray(v, dtype=float) for v in (p1, q1, p2, q2))
+    if p1.shape == q1.shape == p2.shape == q2.shape == (3,):
+        return _segment_pair(p1.tolist(), q1.tolist(), p2.tolist(), q2.tolist())
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a = np.einsum("...i,...i", d1, d1)
     e = np.einsum("...i,...i", d2, d2)
@@ -219,6 +222,48 @@ def segment_segment_distances(p1: Any, q1: Any, p2: Any, q2: Any) -> tuple[np.nd
     c1 = p1 + d1 * s[..., None]
     c2 = p2 + d2 * t[..., None]
     return np.linalg.norm(c1 - c2, axis=-1), s, t
+
+
+def _dot3(u: list, v: list) -> float:
+    """u . v summed as numpy's SIMD dot of three doubles does ((u0 v0 + u2 v2) + u1 v1), so one pair
+    gives the same bits as the same pair in a batch."""
+    return (u[0] * v[0] + u[2] * v[2]) + u[1] * v[1]
+
+
+def _unit_clip(x: float) -> float:
+    return x if 0.0 <= x <= 1.0 else (0.0 if x < 0.0 else (1.0 if x > 1.0 else x))
+
+
+def _segment_pair(p1: list, q1: list, p2: list, q2: list) -> tuple[np.float64, np.float64, np.float64]:
+    """``segment_segment_distances`` of one pair (lists of 3 floats) in plain floats: the same operations
+    in the same order (so the same bits) without numpy's per-call cost, which dominated the contact
+    rule's one-pair queries (~60 us each)."""
+    d1 = [q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2]]
+    d2 = [q2[0] - p2[0], q2[1] - p2[1], q2[2] - p2[2]]
+    r = [p1[0] - p2[0], p1[1] - p2[1], p1[2] - p2[2]]
+    a, e, f, c, b = _dot3(d1, d1), _dot3(d2, d2), _dot3(d2, r), _dot3(d1, r), _dot3(d1, d2)
+    eps = 1e-18
+    a_safe = a if a > eps else 1.0
+    e_safe = e if e > eps else 1.0
+    denom = a * e - b * b
+    s = _unit_clip((b * f - c * e) / denom) if denom > eps else 0.0
+    t = (b * s + f) / e_safe
+    if t < 0.0:
+        s = _unit_clip(-c / a_safe)
+    elif t > 1.0:
+        s = _unit_clip((b - c) / a_safe)
+    t = _unit_clip(t)
+    if a <= eps:
+        s = 0.0
+    elif e <= eps:
+        s = _unit_clip(-c / a_safe)
+    if e <= eps:
+        t = 0.0
+    elif a <= eps:
+        t = _unit_clip(f / e_safe)
+    w = [(p1[k] + d1[k] * s) - (p2[k] + d2[k] * t) for k in range(3)]
+    dist = math.sqrt((w[0] * w[0] + w[1] * w[1]) + w[2] * w[2])
+    return np.float64(dist), np.float64(s), np.float64(t)
 
 
 def segment_segment_distance(p1: Any, q1: Any, p2: Any, q2: Any) -> tuple[float, float, float]:
