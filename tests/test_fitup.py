@@ -323,3 +323,22 @@ def test_compensation_moves_the_bar_at_the_cantilever_tip_down_by_the_tip_deflec
     ext = extrusion_cantilever()
     c = compensation(StructuralModel.from_network(ext), ext, [0], 1, "extrusion", start_node=1)
     np.testing.assert_allclose(c.transform[:3, 3], (0, 0, -TIP), rtol=0, atol=1e-6 * TIP)
+
+
+def test_deformed_shapes_are_cached_per_set_of_bars_and_stay_the_analytic_cantilever():
+    """The model keeps a deformed shape per set of bars (any order asks for the same one) and an infeasible
+    set raises every time; a cached shape is the analytic cantilever, like a fresh model's."""
+    net = two_bar_cantilever()
+    model = StructuralModel.from_network(net)
+    both = model.deformed([1, 0])
+    assert model.deformed([0, 1]) is both and list(both.bars) == [0, 1]
+    assert float(-both.displacement(0, (L, 0.0, Z))[2]) > TIP       # bar 1 hangs on the tip: it sags more
+    alone = model.deformed([0])
+    x = np.linspace(0.0, L, 9)
+    pts = np.stack([x, np.zeros_like(x), np.full_like(x, Z)], axis=1)
+    np.testing.assert_allclose(-alone.displacement(0, pts)[:, 2], cantilever_curve(x), rtol=1e-9, atol=1e-15)
+    fresh = StructuralModel.from_network(net).deformed([0, 1])
+    np.testing.assert_array_equal(fresh.result.displacements, model.deformed([0, 1]).result.displacements)
+    for _ in range(2):
+        with pytest.raises(StructureError, match="floating"):
+            model.deformed([1])

@@ -8,6 +8,7 @@ computed once in ``from_network``; ``analyze`` only selects, assembles sparse an
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Iterable, Literal, Optional
 
@@ -26,6 +27,7 @@ if TYPE_CHECKING:
 
 GRAVITY_DIR = np.array([0.0, 0.0, -1.0])
 CACHE_LIMIT = 200_000  # cached max displacements (per set of bars) before the cache starts afresh
+DEFORMED_CACHE = 256   # deformed shapes kept (least recently used go first)
 
 
 @dataclass
@@ -89,6 +91,7 @@ class StructuralModel:
     max_degree: int = 3
     stats: Stats = field(default_factory=Stats)
     _chains: Optional[list] = field(default=None, init=False, repr=False)
+    _deformed: OrderedDict = field(default_factory=OrderedDict, init=False, repr=False)
 
     # -- construction ------------------------------------------------------------------
     @classmethod
@@ -471,10 +474,31 @@ class StructuralModel:
         Solved on the direct path (``analyze(direct=True)``): accurate to ~1e-13 m where the fast
         path is off by up to ~1e-9 m (tet_arch), which matters to a fit-up gap checked at 1e-9 m.
         Raises StructureError when the partial structure is infeasible (floating part, mechanism).
+        Cached per set of bars (the last ``DEFORMED_CACHE`` sets): the planner's deformed collision
+        bodies, the fit-up gaps and the displacements near the robot ask for the same partial
+        structures; the shape is shared, read it only. ``bars`` lists the bars in id order.
         """
+        key = frozenset(int(b) for b in elements)
+        hit = self._deformed.get(key)
+        if hit is not None:
+            self._deformed.move_to_end(key)
+            if isinstance(hit, StructureError):
+                raise StructureError(hit.message, where=hit.where)
+            return hit
+        try:
+            out = self._deformed_afresh(sorted(key))
+        except StructureError as e:
+            out = e
+        self._deformed[key] = out
+        if len(self._deformed) > DEFORMED_CACHE:
+            self._deformed.popitem(last=False)
+        if isinstance(out, StructureError):
+            raise StructureError(out.message, where=out.where)
+        return out
+
+    def _deformed_afresh(self, ids: list[int]) -> "DeformedStructure":
         from .deformed import DeformedStructure, deformed_structure
 
-        ids = [int(b) for b in elements]
         res = self.analyze(ids, full=True, direct=True)
         if res.feasible and res.displacements is None:     # empty structure: nothing is displaced
             return DeformedStructure(model=self, result=res, bars={})
