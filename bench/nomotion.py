@@ -2,7 +2,7 @@
 
     python bench/nomotion.py [--cases SP_arch,SP_arch:clearance=0.0004,IT_arch,SP_column,topopt_vault_tiny_S10]
                              [--heuristics stiffplan,z] [--old SRC] [--old-python PY] [--time-limit 300]
-                             [--repeat 1] [--json ROWS.json]
+                             [--repeat 1] [--wall] [--json ROWS.json]
 
 Each run is a fresh process that runs the real command line (``barcli.cli.main.main``) in-process, the
 way the ``barcli`` executable does, with clocks wrapped around its phases:
@@ -13,13 +13,16 @@ way the ``barcli`` executable does, with clocks wrapped around its phases:
 - ``precompute``: the structural model, the motion planner's set-up (collision world), the heuristic
   (``stiffplan``'s stiffness-only sequence: also shown on its own) and the neighbourhoods;
 - ``search``: the backward search (``RegressionSearch.run``: FEA checks and end-pose checks);
-- ``export``: fit-up gaps, TCP paths and writing the plan file; ``other``: the rest of the command;
-- ``exit``: what the wall time has beyond the phases (the interpreter's shutdown).
+- ``export``: fit-up gaps, TCP paths and writing the plan file; ``other``: the rest of the command.
 
-``wall`` is the command's wall time as the parent measured it (spawn to exit). ``--old SRC`` (a source
-tree, e.g. an unpacked ``git archive`` of main) runs the same cases with ``PYTHONPATH=SRC`` (and
-``--old-python``, default this interpreter) at the same time as this checkout, one process each, so
-the machine's load hits both alike; the table gives both rows and whether the plans are the same
+The phases are CPU seconds of the process (``--wall``: wall seconds), which other sessions' load
+distorts far less than wall time; ``wall`` is the command's wall time as the parent measured it
+(spawn to exit, the interpreter's shutdown included), ``CPU`` the process's CPU time to the end of the
+command.
+
+``--old SRC`` (a source tree, e.g. an unpacked ``git archive`` of main) runs the same cases with
+``PYTHONPATH=SRC`` (and ``--old-python``, default this interpreter) at the same time as this checkout,
+one process each, so the machine's load hits both alike; the table gives both rows and whether the plans are the same
 (sequence; and with ``--reproducible`` the plan file byte for byte). A case ``NAME:clearance=M`` plans
 with that request clearance (the Short Arch has no plan under the default 1 mm: bars 27 and 32 are
 0.52 mm apart; its plain row times that refusal).
@@ -42,26 +45,30 @@ PHASES = ("start-up", "load", "precompute", "search", "export", "other")
 
 # -- the measured process ---------------------------------------------------------------------------
 class _Clock:
-    """Exclusive time per phase: a stack of phases, time goes to the innermost."""
+    """Exclusive wall and CPU time per phase: a stack of phases, time goes to the innermost."""
 
     def __init__(self, start: float) -> None:
         self.stack = ["start-up"]
         self.t = start
+        self.c = 0.0                     # process CPU time counts from the process's start
         self.acc: dict[str, float] = {}
-        self.stiffplan = 0.0
+        self.cpu: dict[str, float] = {}
+        self.stiffplan = [0.0, 0.0]
 
-    def push(self, name: str) -> None:
-        now = time.perf_counter()
+    def _charge(self) -> None:
+        now, cpu = time.perf_counter(), time.process_time()
         top = self.stack[-1]
         self.acc[top] = self.acc.get(top, 0.0) + now - self.t
-        self.t = now
+        self.cpu[top] = self.cpu.get(top, 0.0) + cpu - self.c
+        self.t, self.c = now, cpu
+
+    def push(self, name: str) -> None:
+        self._charge()
         self.stack.append(name)
 
     def pop(self) -> None:
-        now = time.perf_counter()
-        top = self.stack.pop()
-        self.acc[top] = self.acc.get(top, 0.0) + now - self.t
-        self.t = now
+        self._charge()
+        self.stack.pop()
 
 
 def _wrap(clock: _Clock, owner, attr: str, phase: str) -> None:
@@ -117,13 +124,14 @@ def _one(argv: list[str]) -> int:
     heuristic = planner.make_heuristic
 
     def timed_heuristic(*a, **k):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         clock.push("precompute")
         try:
             return heuristic(*a, **k)
         finally:
             clock.pop()
-            clock.stiffplan += time.perf_counter() - t0
+            clock.stiffplan[0] += time.perf_counter() - t0
+            clock.stiffplan[1] += time.process_time() - c0
 
     planner.make_heuristic = timed_heuristic
     _wrap(clock, regression.RegressionSearch, "run", "search")
@@ -133,7 +141,9 @@ def _one(argv: list[str]) -> int:
     code = cli_main.main()               # no argv: the command line, as the barcli executable runs it
     clock.pop()
     out = {k: round(v, 4) for k, v in clock.acc.items()}
-    out["stiffplan"] = round(clock.stiffplan, 4)
+    out["cpu"] = {k: round(v, 4) for k, v in clock.cpu.items()}
+    out["stiffplan"], out["cpu"]["stiffplan"] = (round(x, 4) for x in clock.stiffplan)
+    out["cpu_total"] = round(time.process_time(), 4)
     out["code"] = code
     sys.stdout.flush()
     print("\n" + json.dumps(out))
@@ -186,6 +196,7 @@ def main() -> int:
     ap.add_argument("--old-python", default=sys.executable)
     ap.add_argument("--time-limit", type=float, default=300.0)
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--wall", action="store_true", help="phases in wall seconds (default: CPU seconds)")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
     from barcli.importers.benchmark import default_cases_dir, load_case, read_cases
@@ -198,8 +209,9 @@ def main() -> int:
                                                if args.old else [])
     rows = []
     print(f"load average at start: {', '.join(f'{x:.2f}' for x in os.getloadavg())}; {os.cpu_count()} cores")
-    head = ("| case | heuristic | tree | result | wall (s) | start-up | load | precompute (stiffplan) | search "
-            "| export | other | exit | states | FEA checks | same plan |")
+    unit = "wall s" if args.wall else "CPU s"
+    head = (f"| case | heuristic | tree | result | wall (s) | CPU (s) | start-up ({unit}) | load | precompute "
+            f"(stiffplan) | search | export | other | states | FEA checks | same plan |")
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for spec in args.cases.split(","):
@@ -237,11 +249,11 @@ def main() -> int:
                     result = row.get("status") or f"exit {row.get('code')}"
                     if result == "solved":
                         result = f"solved ({len(row.get('sequence') or [])})"
-                    ph = {k: row.get(k, 0.0) for k in PHASES}
-                    print(f"| {spec} | {h} | {tree} | {result} | {row['wall']:.2f} | {ph['start-up']:.2f} | "
-                          f"{ph['load']:.2f} | {ph['precompute']:.2f} ({row.get('stiffplan', 0.0):.2f}) | "
-                          f"{ph['search']:.2f} | {ph['export']:.2f} | {ph['other']:.2f} | "
-                          f"{row['wall'] - sum(ph.values()):.2f} | {row.get('states', '-')} | "
+                    src = row if args.wall else row.get("cpu", {})
+                    ph = {k: src.get(k, 0.0) for k in (*PHASES, "stiffplan")}
+                    print(f"| {spec} | {h} | {tree} | {result} | {row['wall']:.2f} | {row.get('cpu_total', 0.0):.2f} | "
+                          f"{ph['start-up']:.2f} | {ph['load']:.2f} | {ph['precompute']:.2f} ({ph['stiffplan']:.2f}) | "
+                          f"{ph['search']:.2f} | {ph['export']:.2f} | {ph['other']:.2f} | {row.get('states', '-')} | "
                           f"{row.get('fea_checks', '-')} | {same} |", flush=True)
                     rows.append({"case": spec, "heuristic": h, "tree": tree, "repeat": rep, "same": same,
                                  **{k: v for k, v in row.items() if k != "bytes"}})
