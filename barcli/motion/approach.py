@@ -11,10 +11,13 @@ or straight up when the bar touches nothing built.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Mapping, Optional
 
 import numpy as np
 
+from ..collision.world import GROW_STEP
 from ..model import BarNetwork, bar_frame, segment_segment_distances
 from .frames import fibonacci_cone, perpendicular, rotvec_matrix, transform
 
@@ -190,22 +193,50 @@ def separating_direction(network: BarNetwork, element: int, built) -> np.ndarray
     return d / np.linalg.norm(d)
 
 
+def standing_capsules(network: BarNetwork, ids, poses: Optional[Mapping] = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Q0 (k, 3), Q1 (k, 3), r (k,)): the built bars ``ids`` as capsules (m) where they stand.
+
+    Without a pose: the design axis and radius. With a ``barcli.collision.BarPose`` in ``poses``: the
+    body the collision world stands there (the design length centred on the displaced chord, grown by
+    ``grow`` rounded up to the world's ``GROW_STEP``, in radius and at each end).
+    """
+    Q0, Q1, rr = [], [], []
+    poses = poses or {}
+    for j in ids:
+        o = network.bar(j)
+        p = poses.get(j)
+        if p is None:
+            Q0.append(o.axis.start)
+            Q1.append(o.axis.end)
+            rr.append(o.radius)
+            continue
+        g = max(0, math.ceil(float(p.grow) / GROW_STEP - 1e-9)) * GROW_STEP
+        a, b = np.asarray(p.start, dtype=float), np.asarray(p.end, dtype=float)
+        x = (b - a) / np.linalg.norm(b - a)
+        h = 0.5 * o.axis.length + g
+        Q0.append(0.5 * (a + b) - h * x)
+        Q1.append(0.5 * (a + b) + h * x)
+        rr.append(o.radius + g)
+    return np.array(Q0, dtype=float).reshape(-1, 3), np.array(Q1, dtype=float).reshape(-1, 3), np.array(rr)
+
+
 def path_clearance(network: BarNetwork, element: int, built, T_final: np.ndarray, paths: list["ApproachPath"],
-                   n_samples: int = 8, joined=()) -> np.ndarray:
+                   n_samples: int = 8, joined=(), poses: Optional[Mapping] = None) -> np.ndarray:
     """Smallest surface gap (m) between the moving bar and the built bars along each path (final pose excluded).
 
-    Bars as capsules on their axes: a quick filter before any IK. ``joined`` bars (touching at the
-    final pose) are skipped: they are handled by the direction constraint d . n >= 0.
+    Bars as capsules on their axes (``standing_capsules``: where ``poses`` stands them): a quick filter
+    before any IK. ``joined`` bars (touching at the final pose) are skipped: they are handled by the
+    direction constraint d . n >= 0.
     """
     bar = network.bar(element)
     half = 0.5 * bar.axis.length
     skip = set(joined) | {element}
-    others = [network.bar(j) for j in sorted(built) if j not in skip]
-    if not others or not paths:
+    ids = [j for j in sorted(built) if j not in skip]
+    if not ids or not paths:
         return np.full(len(paths), np.inf)
-    Q0 = np.array([o.axis.start for o in others])
-    Q1 = np.array([o.axis.end for o in others])
-    rr = np.array([o.radius for o in others]) + bar.radius
+    Q0, Q1, r = standing_capsules(network, ids, poses)
+    rr = r + bar.radius
     ts = np.linspace(0.0, 1.0, n_samples + 1)[:-1]
     ends = np.array([[-half, 0, 0, 1.0], [half, 0, 0, 1.0]])
     P = np.array([[(ap.pose(T_final, t) @ ends.T).T[:, :3] for t in ts] for ap in paths])  # (n, m, 2, 3)
@@ -257,16 +288,16 @@ def insertion_starts(T_final: np.ndarray, half: float, paths: list["ApproachPath
 
 
 def joined_clearance(network: BarNetwork, element: int, joined, T_final: np.ndarray, paths: list["ApproachPath"],
-                     t_ins: np.ndarray, n_samples: int = 8) -> np.ndarray:
+                     t_ins: np.ndarray, n_samples: int = 8, poses: Optional[Mapping] = None) -> np.ndarray:
     """Smallest surface gap (m) between the moving bar and the bars it is joined to over the approach part
-    of each path (start up to its insertion start ``t_ins``, included): capsules on the axes."""
+    of each path (start up to its insertion start ``t_ins``, included): capsules on the axes, or where
+    ``poses`` stands them (``standing_capsules``)."""
     bar = network.bar(element)
-    others = [network.bar(j) for j in sorted(joined)]
-    if not others or not paths:
+    ids = sorted(joined)
+    if not ids or not paths:
         return np.full(len(paths), np.inf)
-    Q0 = np.array([o.axis.start for o in others])
-    Q1 = np.array([o.axis.end for o in others])
-    rr = np.array([o.radius for o in others]) + bar.radius
+    Q0, Q1, r = standing_capsules(network, ids, poses)
+    rr = r + bar.radius
     ts = np.asarray(t_ins)[:, None] * np.linspace(0.0, 1.0, n_samples + 1)[None, :]
     P = _axis_ends(T_final, 0.5 * bar.axis.length, np.array([p.offset for p in paths]),
                    np.array([p.rotvec for p in paths]), ts)
@@ -274,25 +305,27 @@ def joined_clearance(network: BarNetwork, element: int, joined, T_final: np.ndar
     return d.min(axis=(1, 2))
 
 
-def sample_approaches(network: BarNetwork, element: int, built, distance: float, n_directions: int = 48,
-                      rotations: tuple[float, ...] = (np.radians(20.0), np.radians(40.0), np.radians(60.0)),
-                      n_rot_axes: int = 4, min_clearance: float = 0.0, T_final: np.ndarray | None = None,
-                      slack: float = 0.01, insertion_length: float | None = None) -> list[ApproachPath]:
-    """Place-approach candidates for ``element`` given the built set, most promising first.
+@dataclass(frozen=True)
+class ApproachCandidates:
+    """The place-approach candidates of an element among its built neighbours before any clearance filter
+    (``approach_candidates``), with what ``rank_approaches`` needs of them: they depend on the design
+    only, their filters on where the built bars stand."""
 
-    Directions: ``n_directions`` spread over the sphere, the separating direction itself and both
-    senses of the bar's axis, kept when they leave (or slide along) every built contact,
-    d . n >= -``slack`` (0.01: 0.7 mm of overlap over 7 cm, under the collision layer's 1 mm
-    touch tolerance); each as a pure translation of
-    ``distance`` (m) and combined with rotations of the given angles (rad) about ``n_rot_axes``
-    axes perpendicular to it. Candidates whose bar comes closer than ``min_clearance`` (m) to a
-    built bar it is not joined to before its final pose (``path_clearance``) are dropped; the
-    rest are ordered: those whose line stays clear ``EXTEND`` times further out first, then by
-    rotation angle, then by clearance (largest first, capped at 3 cm). With ``insertion_length`` (m),
-    a candidate must also leave every bar it is joined to by ``min_clearance`` within its last
-    ``insertion_length`` of bar travel (the contact rule's insertion, ``barcli.collision.contact``):
-    sliding along its own axis against a tangent neighbour never does.
-    """
+    element: int
+    built: tuple
+    joined: tuple
+    paths: list
+    T_final: np.ndarray
+    angles: list
+    t_ins: Optional[np.ndarray]  # insertion starts at ``T_final`` (None without an insertion_length)
+    insertion_length: Optional[float]
+
+
+def approach_candidates(network: BarNetwork, element: int, built, distance: float, n_directions: int = 48,
+                        rotations: tuple[float, ...] = (np.radians(20.0), np.radians(40.0), np.radians(60.0)),
+                        n_rot_axes: int = 4, T_final: np.ndarray | None = None, slack: float = 0.01,
+                        insertion_length: float | None = None) -> ApproachCandidates:
+    """The unfiltered, unordered candidates of ``sample_approaches`` (same arguments)."""
     normals = contact_normals(network, element, built)
     sep = separating_direction(network, element, built)
     bar = network.bar(element)
@@ -318,18 +351,63 @@ def sample_approaches(network: BarNetwork, element: int, built, distance: float,
                     cands.append(ApproachPath(0, distance * d, sign * ang * axis))
     if T_final is None:
         T_final = bar_frame(bar.axis.start, bar.axis.end)
-    joined = [j for j in network.neighbours().get(element, ()) if j in set(built)]
-    clear = path_clearance(network, element, built, T_final, cands, joined=joined)
+    built = tuple(sorted(set(built)))
+    joined = tuple(j for j in network.neighbours().get(element, ()) if j in set(built))
+    angles = [round(float(np.linalg.norm(c.rotvec)), 6) for c in cands]
+    t_ins = None
+    if insertion_length is not None and joined:
+        t_ins = insertion_starts(T_final, 0.5 * bar.axis.length, cands, insertion_length)
+    return ApproachCandidates(element, built, joined, cands, T_final, angles, t_ins, insertion_length)
+
+
+def rank_approaches(network: BarNetwork, cs: ApproachCandidates, min_clearance: float = 0.0,
+                    poses: Optional[Mapping] = None, T_final: Optional[np.ndarray] = None) -> list[ApproachPath]:
+    """``sample_approaches``'s filter and order of the candidates ``cs``, the built bars standing where
+    ``poses`` puts them (element -> ``barcli.collision.BarPose``; None or a missing bar: its design pose),
+    the element placed at ``T_final`` (None: ``cs.T_final``)."""
+    cands, joined = cs.paths, cs.joined
+    t_ins = cs.t_ins
+    if T_final is None or np.array_equal(T_final, cs.T_final):
+        T_final = cs.T_final
+    elif t_ins is not None:
+        t_ins = insertion_starts(T_final, 0.5 * network.bar(cs.element).axis.length, cands, cs.insertion_length)
+    clear = path_clearance(network, cs.element, cs.built, T_final, cands, joined=joined, poses=poses)
     # can the bar also come from further out along the same line? (a start pose in a pocket of the
     # structure is reachable only through a narrow passage, hard for the transfer that follows)
     far = [ApproachPath(0, c.offset * EXTEND, c.rotvec) for c in cands]
-    open_far = path_clearance(network, element, built, T_final, far, joined=joined) >= min_clearance
-    angles = [round(float(np.linalg.norm(c.rotvec)), 6) for c in cands]
+    open_far = path_clearance(network, cs.element, cs.built, T_final, far, joined=joined, poses=poses) >= min_clearance
+    angles = cs.angles
     ok = clear >= min_clearance
-    if insertion_length is not None and joined:
-        t_ins = insertion_starts(T_final, 0.5 * bar.axis.length, cands, insertion_length)
-        ok &= joined_clearance(network, element, joined, T_final, cands, t_ins) >= min_clearance
+    if t_ins is not None:
+        ok &= joined_clearance(network, cs.element, joined, T_final, cands, t_ins, poses=poses) >= min_clearance
     order = [i for i in sorted(range(len(cands)),
                                key=lambda i: (not open_far[i], angles[i], -min(float(clear[i]), 0.03), i))
              if ok[i]]
     return [ApproachPath(k, cands[i].offset, cands[i].rotvec) for k, i in enumerate(order)]
+
+
+def sample_approaches(network: BarNetwork, element: int, built, distance: float, n_directions: int = 48,
+                      rotations: tuple[float, ...] = (np.radians(20.0), np.radians(40.0), np.radians(60.0)),
+                      n_rot_axes: int = 4, min_clearance: float = 0.0, T_final: np.ndarray | None = None,
+                      slack: float = 0.01, insertion_length: float | None = None,
+                      poses: Optional[Mapping] = None) -> list[ApproachPath]:
+    """Place-approach candidates for ``element`` given the built set, most promising first.
+
+    Directions: ``n_directions`` spread over the sphere, the separating direction itself and both
+    senses of the bar's axis, kept when they leave (or slide along) every built contact,
+    d . n >= -``slack`` (0.01: 0.7 mm of overlap over 7 cm, under the collision layer's 1 mm
+    touch tolerance); each as a pure translation of
+    ``distance`` (m) and combined with rotations of the given angles (rad) about ``n_rot_axes``
+    axes perpendicular to it. Candidates whose bar comes closer than ``min_clearance`` (m) to a
+    built bar it is not joined to before its final pose (``path_clearance``) are dropped; the
+    rest are ordered: those whose line stays clear ``EXTEND`` times further out first, then by
+    rotation angle, then by clearance (largest first, capped at 3 cm). With ``insertion_length`` (m),
+    a candidate must also leave every bar it is joined to by ``min_clearance`` within its last
+    ``insertion_length`` of bar travel (the contact rule's insertion, ``barcli.collision.contact``):
+    sliding along its own axis against a tangent neighbour never does. ``poses``: every clearance is
+    measured to the built bars where they stand (``barcli.collision.BarPose``: the displaced chord of a
+    sagging partial structure, grown; None: their design poses).
+    """
+    cs = approach_candidates(network, element, built, distance, n_directions, rotations, n_rot_axes, T_final,
+                             slack, insertion_length)
+    return rank_approaches(network, cs, min_clearance, poses)

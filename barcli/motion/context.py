@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Callable, Mapping, Optional
 
 import numpy as np
 
@@ -38,6 +38,12 @@ class ProcessContext:
         if self.placement is None:
             return np.eye(4)
         return np.asarray(self.placement(element, frozenset(built), start_node), dtype=float)
+
+    def standing(self, built) -> Optional[Mapping]:
+        """Where the bars of ``built`` stand for the collision service (element -> ``barcli.collision.BarPose``,
+        from the FEA of that partial structure under ``deformed_collision``), None: at their design poses."""
+        poses = self.collision.poses
+        return None if poses is None else poses(frozenset(built))
 
     @property
     def home(self) -> np.ndarray:
