@@ -337,6 +337,10 @@ def test_deformed_shapes_are_cached_per_set_of_bars_and_stay_the_analytic_cantil
     x = np.linspace(0.0, L, 9)
     pts = np.stack([x, np.zeros_like(x), np.full_like(x, Z)], axis=1)
     np.testing.assert_allclose(-alone.displacement(0, pts)[:, 2], cantilever_curve(x), rtol=1e-9, atol=1e-15)
+    db = alone.bars[0]                       # the chain's nodes, gathered for all bars at once
+    np.testing.assert_allclose(-db.node_displacements[:, 2], cantilever_curve(db.node_points[:, 0]), rtol=1e-9,
+                               atol=1e-15)
+    assert db.node_points[-1, 0] == pytest.approx(L) and not db.node_points.flags.writeable
     fresh = StructuralModel.from_network(net).deformed([0, 1])
     np.testing.assert_array_equal(fresh.result.displacements, model.deformed([0, 1]).result.displacements)
     for _ in range(2):

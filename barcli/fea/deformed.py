@@ -237,20 +237,46 @@ class DisplacedContact:
 
 
 def deformed_structure(model: "StructuralModel", result: "FEAResult", present_bars) -> DeformedStructure:
-    """Wrap a full (``full=True``) feasible analysis of the partial structure ``present_bars`` (bar ids)."""
+    """Wrap a full (``full=True``) feasible analysis of the partial structure ``present_bars`` (bar ids).
+
+    One gather of every chain's nodal values, then per bar row slices of it (C-contiguous, like copies):
+    no per-bar numpy gathers, which were most of the cost for structures of hundreds of bars.
+    """
     if not result.feasible or result.displacements is None:
         raise StructureError(f"no deformed geometry of an infeasible partial structure: {result.reason}")
-    chains = model.chains()
-    u = result.displacements
+    ch = model.chain_nodes()
+    d = result.displacements[ch.nodes]
+    trans, rot = np.ascontiguousarray(d[:, :3]), np.ascontiguousarray(d[:, 3:])
+    missing = np.add.reduceat(np.isnan(d).any(axis=1), ch.starts[:-1]) if len(d) else np.zeros(0, dtype=int)
     bars = {}
     for b in present_bars:
-        ch = chains[model.bar_index[int(b)]]
-        d = u[ch.nodes]
-        if np.isnan(d).any():
+        k = model.bar_index[int(b)]
+        if missing[k]:
             raise StructureError(f"bar {b}: its nodes are not in the analysed partial structure")
-        bars[int(b)] = DeformedBar(chain=ch, node_points=model.mesh.points[ch.nodes].copy(),
-                                   node_displacements=d[:, :3].copy(), node_rotations=d[:, 3:].copy())
+        i, j = ch.starts[k], ch.starts[k + 1]
+        bars[int(b)] = DeformedBar(chain=ch.chains[k], node_points=ch.points[i:j], node_displacements=trans[i:j],
+                                   node_rotations=rot[i:j])
     return DeformedStructure(model=model, result=result, bars=bars)
+
+
+@dataclass(frozen=True)
+class ChainNodes:
+    """Every bar's chain (index = bar index) with their nodes concatenated: bar k owns rows
+    ``starts[k]:starts[k + 1]`` of ``nodes`` and of ``points`` (m, design positions, read-only)."""
+
+    chains: list
+    nodes: np.ndarray
+    starts: np.ndarray
+    points: np.ndarray
+
+
+def chain_nodes(mesh: Mesh, chains: list) -> ChainNodes:
+    """The :class:`ChainNodes` of a mesh's bar chains (made once per model)."""
+    nodes = np.concatenate([c.nodes for c in chains]) if chains else np.zeros(0, dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum([len(c.nodes) for c in chains])]).astype(np.int64)
+    points = np.ascontiguousarray(mesh.points[nodes])
+    points.flags.writeable = False
+    return ChainNodes(chains=list(chains), nodes=nodes, starts=starts, points=points)
 
 
 @dataclass(frozen=True)

@@ -91,6 +91,7 @@ class StructuralModel:
     max_degree: int = 3
     stats: Stats = field(default_factory=Stats)
     _chains: Optional[list] = field(default=None, init=False, repr=False)
+    _chain_nodes: Optional[object] = field(default=None, init=False, repr=False)
     _deformed: OrderedDict = field(default_factory=OrderedDict, init=False, repr=False)
 
     # -- construction ------------------------------------------------------------------
@@ -453,6 +454,14 @@ class StructuralModel:
 
             self._chains = bar_chains(self.mesh)
         return self._chains
+
+    def chain_nodes(self):
+        """Every bar's chain with the nodes of all chains concatenated (:class:`barcli.fea.deformed.ChainNodes`)."""
+        if self._chain_nodes is None:
+            from .deformed import chain_nodes
+
+            self._chain_nodes = chain_nodes(self.mesh, self.chains())
+        return self._chain_nodes
 
     def chain_points(self, bar: int) -> np.ndarray:
         """(n, 3) m: design positions of the mesh nodes on ``bar``'s axis, from its start to its end."""
