@@ -27,7 +27,8 @@ if TYPE_CHECKING:
 
 GRAVITY_DIR = np.array([0.0, 0.0, -1.0])
 CACHE_LIMIT = 200_000  # cached max displacements (per set of bars) before the cache starts afresh
-DEFORMED_CACHE = 256   # deformed shapes kept (least recently used go first)
+DEFORMED_CACHE = 256   # deformed shapes kept (least recently used go first) for designs of up to 100 bars;
+# fewer for larger ones (a shape is ~0.7 MB at 1000 bars): 25600 / bars, at least 16
 
 
 @dataclass
@@ -483,9 +484,9 @@ class StructuralModel:
         Solved on the direct path (``analyze(direct=True)``): accurate to ~1e-13 m where the fast
         path is off by up to ~1e-9 m (tet_arch), which matters to a fit-up gap checked at 1e-9 m.
         Raises StructureError when the partial structure is infeasible (floating part, mechanism).
-        Cached per set of bars (the last ``DEFORMED_CACHE`` sets): the planner's deformed collision
-        bodies, the fit-up gaps and the displacements near the robot ask for the same partial
-        structures; the shape is shared, read it only. ``bars`` lists the bars in id order.
+        Cached per set of bars (the last ``DEFORMED_CACHE`` sets, fewer past 100 bars): the planner's
+        deformed collision bodies, the fit-up gaps and the displacements near the robot ask for the
+        same partial structures; the shape is shared, read it only. ``bars`` lists the bars in id order.
         """
         key = frozenset(int(b) for b in elements)
         hit = self._deformed.get(key)
@@ -499,7 +500,7 @@ class StructuralModel:
         except StructureError as e:
             out = e
         self._deformed[key] = out
-        if len(self._deformed) > DEFORMED_CACHE:
+        if len(self._deformed) > max(16, min(DEFORMED_CACHE, DEFORMED_CACHE * 100 // max(self.n_bars, 1))):
             self._deformed.popitem(last=False)
         if isinstance(out, StructureError):
             raise StructureError(out.message, where=out.where)
