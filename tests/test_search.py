@@ -216,3 +216,76 @@ def test_a_registered_heuristic_can_depend_on_the_search_state():
     assert {len(state) for _, state in calls} == {5, 4, 3, 2, 1}
     with pytest.raises(ValueError, match="unknown heuristic 'leaves_first'"):
         make_heuristic("leaves_first", HeuristicContext(net, lambda P: (True, 0.0)))
+
+
+def _random_network(rng, n: int, p: float):
+    from barcli.model import BarNetwork
+
+    pts = rng.uniform(-1, 1, (n, 2, 3))
+    joints = [{"bars": [a, b], "points": [list(pts[a, 1]), list(pts[b, 0])], "kind": "ball"}
+              for a in range(n) for b in range(a + 1, n) if rng.random() < p]
+    return BarNetwork.model_validate({
+        "materials": [{"id": "m", "E": 1e10, "G": 4e9, "density": 600.0}],
+        "bars": [{"id": i, "axis": {"start": list(pts[i, 0]), "end": list(pts[i, 1])}, "radius": 0.01, "material": "m"}
+                 for i in range(n)],
+        "joints": joints,
+        "supports": [{"bar": i, "point": list(pts[i, 0])} for i in range(n) if rng.random() < 0.2] or
+                    [{"bar": 0, "point": list(pts[0, 0])}],
+    })
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_ground_distance_of_partial_structures_equals_floyd_warshall(seed):
+    """The dijkstra heuristic's distances (scipy's Dijkstra on the state's subgraph) against an
+    independent all-pairs Floyd-Warshall in numpy, on random contact graphs and random partial structures."""
+    from barcli.search.heuristics import GroundDistance
+
+    rng = np.random.default_rng(seed)
+    net = _random_network(rng, 14, 0.25)
+    dist = GroundDistance(net)
+    mid = {b.id: np.asarray(b.axis.midpoint) for b in net.bars}
+    nb = net.neighbours()
+    ground = net.grounded_bar_ids()
+    for _ in range(6):
+        state = frozenset(int(i) for i in np.nonzero(rng.random(14) < 0.7)[0])
+        ids = sorted(state)
+        D = np.full((len(ids), len(ids)), np.inf)
+        np.fill_diagonal(D, 0.0)
+        for i, a in enumerate(ids):
+            for j, b in enumerate(ids):
+                if b in nb[a]:
+                    D[i, j] = np.linalg.norm(mid[a] - mid[b])
+        for k in range(len(ids)):
+            D = np.minimum(D, D[:, k:k + 1] + D[k:k + 1, :])
+        src = [i for i, a in enumerate(ids) if a in ground]
+        want = D[src].min(axis=0) if src else np.full(len(ids), np.inf)
+        got = dist(state)
+        assert sorted(got) == ids
+        for i, a in enumerate(ids):
+            assert got[a] == pytest.approx(want[i], rel=1e-12) if np.isfinite(want[i]) else got[a] == np.inf
+
+
+def test_dijkstra_removes_the_element_farthest_from_the_ground_through_what_stands():
+    """A chain 0-1-2-3-4 grounded at both ends is taken down from its middle out; grounded at 0 only,
+    from its free end (the distances of random partial structures: the Floyd-Warshall test above)."""
+    from barcli.model import BarNetwork
+    from barcli.search.heuristics import HeuristicContext, make_heuristic
+
+    def chain(grounded):
+        return BarNetwork.model_validate({
+            "materials": [{"id": "m", "E": 1e10, "G": 4e9, "density": 600.0}],
+            "bars": [{"id": i, "axis": {"start": [i, 0, 0], "end": [i + 1, 0, 0]}, "radius": 0.01, "material": "m"}
+                     for i in range(5)],
+            "joints": [{"bars": [i, i + 1], "points": [[i + 1, 0, 0], [i + 1, 0, 0]], "kind": "ball"}
+                       for i in range(4)],
+            "supports": [{"bar": g, "point": [g + 0.5, 0, 0]} for g in grounded]})
+
+    def order(net):
+        h = make_heuristic("dijkstra", HeuristicContext(net, lambda P: (True, 0.0)))
+        out = RegressionSearch(frozenset(net.bar_ids), lambda P: StructureVerdict(True), lambda e, b: True, h).run()
+        assert out.found
+        return out.removal_order
+
+    both = order(chain([0, 4]))
+    assert both[0] == 2 and set(both[1:3]) == {1, 3}        # 2 m from either support, then the 1 m ones
+    assert order(chain([0])) == [4, 3, 2, 1, 0]

@@ -68,7 +68,7 @@ class NameRegistry:
 
 
 PROCESS_NAMES = NameRegistry("process", ("assembly", "extrusion"))
-HEURISTIC_NAMES = NameRegistry("heuristic", ("stiffplan", "z", "random"))
+HEURISTIC_NAMES = NameRegistry("heuristic", ("stiffplan", "z", "random", "dijkstra"))
 TOOL_KINDS = NameRegistry("tool kind", ("gripper", "extruder"))
 
 ProcessName = Annotated[str, PROCESS_NAMES]

@@ -9,6 +9,12 @@ it is removed from (``state - {candidate}`` stays built), so it may depend on th
 - ``stiffplan``: a stiffness-only construction sequence S is precomputed by a greedy forward
   search (each step adds the connected element that keeps the partial structure stiffest);
   h(e) = -index of e in S, so S's last elements are removed first.
+- ``dijkstra``: state-dependent, after the online Dijkstra priority of Garrett, Huang, Lozano-Perez &
+  Mueller, *Scalable and probabilistically complete planning for robotic spatial extrusion* (RSS
+  2020): h(e, P) = -(graph distance of e from the ground through the partial structure P), the
+  distance summed over the contact graph's edges between bar midpoints (m), recomputed per state;
+  the element farthest from the ground along what still stands is removed first, so what remains
+  stays connected to its supports by short paths.
 - ``random``: a seeded random permutation, for comparison.
 """
 
@@ -69,6 +75,55 @@ def z_heuristic(network: BarNetwork) -> dict[int, float]:
     return {b.id: -float(b.axis.midpoint[2]) for b in network.bars}
 
 
+class GroundDistance:
+    """Graph distance (m) of every element of a partial structure from the ground through that structure:
+    shortest paths over the contact graph (edges between joined bars, weighted by the distance of their
+    axis midpoints), from the grounded bars (distance 0). Elements it does not reach get inf. The last
+    state asked is cached (the search asks for every candidate of one state in a row)."""
+
+    def __init__(self, network: BarNetwork) -> None:
+        import scipy.sparse as sp
+
+        self.ids = [b.id for b in network.bars]
+        self.index = {b: i for i, b in enumerate(self.ids)}
+        mid = np.array([b.axis.midpoint for b in network.bars], dtype=float)
+        rows, cols = [], []
+        for a, nbs in network.neighbours().items():
+            for b in nbs:
+                rows.append(self.index[a])
+                cols.append(self.index[b])
+        w = np.linalg.norm(mid[rows] - mid[cols], axis=1) if rows else np.zeros(0)
+        w = np.maximum(w, 1e-9)                  # csgraph reads an explicit 0 as "no edge"
+        n = len(self.ids)
+        self.graph = sp.csr_matrix((w, (rows, cols)), shape=(n, n))
+        self.grounded = np.array(sorted(self.index[b] for b in network.grounded_bar_ids() if b in self.index),
+                                 dtype=np.int64)
+        self._last: tuple[Optional[frozenset], dict[int, float]] = (None, {})
+
+    def __call__(self, state: frozenset) -> dict[int, float]:
+        """Element id -> distance (m) from the ground through ``state``."""
+        if self._last[0] == state:
+            return self._last[1]
+        from scipy.sparse.csgraph import dijkstra
+
+        idx = np.array(sorted(self.index[e] for e in state), dtype=np.int64)
+        sub = self.graph[idx][:, idx]
+        src = np.nonzero(np.isin(idx, self.grounded))[0]
+        if len(src):
+            d = dijkstra(sub, directed=False, indices=src, min_only=True)
+        else:
+            d = np.full(len(idx), np.inf)
+        out = {self.ids[int(i)]: float(v) for i, v in zip(idx, d)}
+        self._last = (state, out)
+        return out
+
+
+def dijkstra_heuristic(network: BarNetwork) -> Heuristic:
+    """h(e, P) = -(ground distance of e through P), m: the farthest element is removed first."""
+    dist = GroundDistance(network)
+    return lambda e, state: -dist(state).get(e, np.inf)
+
+
 def random_heuristic(network: BarNetwork, seed: int) -> dict[int, float]:
     rng = np.random.default_rng(seed)
     ids = [b.id for b in network.bars]
@@ -116,3 +171,4 @@ register_heuristic("stiffplan", lambda ctx: by_table(stiffplan_heuristic(
     stiffness_sequence(ctx.network, ctx.stiffness, ctx.elements, ctx.progress))))
 register_heuristic("z", lambda ctx: by_table(z_heuristic(ctx.network)))
 register_heuristic("random", lambda ctx: by_table(random_heuristic(ctx.network, ctx.seed)))
+register_heuristic("dijkstra", lambda ctx: dijkstra_heuristic(ctx.network))
