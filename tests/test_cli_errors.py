@@ -227,7 +227,7 @@ def test_library_request_errors_are_plain_words_with_the_field():
     with pytest.raises(RequestFieldError) as e:
         api.load_request({"max_backtracks": -3})
     assert e.value.field == "max_backtracks" and e.value.detail == "expected a whole number >= 0, got -3"
-    with pytest.raises(RequestFieldError, match=r"heuristic: expected 'stiffplan', 'z' or 'random', got 'fast'"):
+    with pytest.raises(RequestFieldError, match=r"heuristic: expected 'stiffplan', 'z', 'random' or 'dijkstra', got 'fast'"):
         api.load_request(None, heuristic="fast")
 
 

@@ -56,7 +56,7 @@ def test_document_names_are_the_registered_ones():
     tcp = {"point": [0, 0, 0.1], "xaxis": [1, 0, 0], "yaxis": [0, 1, 0]}
     with pytest.raises(ValidationError, match=r"Input should be 'assembly' or 'extrusion'"):
         PlanRequest(process="welding")
-    with pytest.raises(ValidationError, match=r"Input should be 'stiffplan', 'z' or 'random'"):
+    with pytest.raises(ValidationError, match=r"Input should be 'stiffplan', 'z', 'random' or 'dijkstra'"):
         PlanRequest(heuristic="lowest_first")
     with pytest.raises(ValidationError, match=r"Input should be 'gripper' or 'extruder'"):
         Tool(kind="welder", tcp_frame=tcp)

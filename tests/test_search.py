@@ -186,6 +186,7 @@ def test_a_registered_heuristic_can_depend_on_the_search_state():
     """A heuristic of the state (remove first the element with the fewest neighbours left standing):
     registered by name, made from the context, and the search follows it step by step."""
     from barcli.model import BarNetwork
+    from barcli.model.names import HEURISTIC_NAMES
     from barcli.search.heuristics import HEURISTICS, HeuristicContext, make_heuristic, register_heuristic
 
     # a chain 0-1-2-3-4: removing from the ends keeps it connected
@@ -210,6 +211,7 @@ def test_a_registered_heuristic_can_depend_on_the_search_state():
         out = RegressionSearch(frozenset(range(5)), lambda P: StructureVerdict(True), lambda e, b: True, h).run()
     finally:
         HEURISTICS.pop("leaves_first")
+        HEURISTIC_NAMES.unregister("leaves_first")
     assert out.found
     # each removal takes an end of what is left: 0 (one neighbour, lower id), then 1, 2, 3, 4
     assert out.removal_order == [0, 1, 2, 3, 4]
