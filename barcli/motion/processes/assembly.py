@@ -54,7 +54,7 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
     """
     req = ctx.request
     bar = ctx.network.bar(element)
-    T_final, _, approaches = place_approaches(ctx, element, built)
+    T_final = placed_pose(ctx, element, built)
     T_tcp = grasp.tcp_pose(T_final)
     half = 0.5 * bar.axis.length
     held = Held(element, grasp.T_tcp_bar)
@@ -65,6 +65,7 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
                                            what="grasp pose at the final bar pose")
     if not finals:
         return why
+    approaches = place_approaches(ctx, element, built, T_final)
     retreat_poses = linear_poses(T_tcp, -T_tcp[:3, 2] * req.retreat_distance, ctx.linear_step)
     tally = Tally()
     stands = built | {element}
@@ -160,15 +161,17 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
     return tally.summary("place-approach/retreat candidates")
 
 
-def place_approaches(ctx: ProcessContext, element: int, built: frozenset) -> tuple[np.ndarray, bool, list]:
-    """(final bar pose (design or compensated), do the built bars stand deformed, place-approach paths):
-    the paths sampled against the built neighbours where they stand (on their displaced chords, grown,
-    under ``deformed_collision``; then also from the final pose)."""
+def placed_pose(ctx: ProcessContext, element: int, built: frozenset) -> np.ndarray:
+    """The element's final bar pose onto ``built``: its design pose, or compensated (4x4, m)."""
     bar = ctx.network.bar(element)
-    T_final = ctx.placed(element, built) @ bar_frame(bar.axis.start, bar.axis.end)   # design or compensated
+    return ctx.placed(element, built) @ bar_frame(bar.axis.start, bar.axis.end)
+
+
+def place_approaches(ctx: ProcessContext, element: int, built: frozenset, T_final: np.ndarray) -> list:
+    """Place-approach paths into ``T_final`` (``placed_pose``), sampled against the built neighbours where
+    they stand: on their displaced chords, grown, under ``deformed_collision`` (``ctx.standing``)."""
     standing = ctx.standing(built)
-    deformed = standing is not None
-    return T_final, deformed, ctx.samplers.approaches(element, built, standing, T_final if deformed else None)
+    return ctx.samplers.approaches(element, built, standing, T_final if standing is not None else None)
 
 
 def can_escape(ctx: ProcessContext, q: np.ndarray, q_inner: np.ndarray, check) -> bool:
@@ -249,7 +252,8 @@ def candidates(ctx: ProcessContext, element: int, built: frozenset, full_motion:
         return "no grasp: the bar has no free stretch clear of its ends and contacts"
     # with the built bars deformed, no approach path means every grasp would fail: known before any IK
     # (at design poses every grasp is still tried, as before)
-    if ctx.standing(built) is not None and not place_approaches(ctx, element, built)[2]:
+    if ctx.standing(built) is not None and not place_approaches(ctx, element, built,
+                                                                 placed_pose(ctx, element, built)):
         return ("no place-approach path keeps the clearance to the built bars it is joined to where this partial "
                 "structure stands them (sagged, grown)")
     tally = Tally()
