@@ -140,5 +140,5 @@ def test_a_bar_pinned_under_a_sag_deeper_than_its_insertion_is_refused_before_an
         assert np.allclose(place.parameters["offset"], [0, 0, -0.07]) and np.allclose(place.parameters["rotation_vector"], 0)
     with MotionPlanner(cell, net, PlanRequest(deformed_collision=True), structure=model) as mp:
         assert mp.plan_element(1, frozenset({0})) is None
-        assert "no place-approach path" in mp.failure_reason(1) and "sagged" in mp.failure_reason(1)
+        assert "no place-approach path" in mp.failure_reason(1) and "sag puts them" in mp.failure_reason(1)
         assert mp.stats.ik_calls == 0

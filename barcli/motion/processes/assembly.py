@@ -254,8 +254,10 @@ def candidates(ctx: ProcessContext, element: int, built: frozenset, full_motion:
     # (at design poses every grasp is still tried, as before)
     if ctx.standing(built) is not None and not place_approaches(ctx, element, built,
                                                                  placed_pose(ctx, element, built)):
+        n = len(ctx.samplers.approaches(element, built))
         return ("no place-approach path keeps the clearance to the built bars it is joined to where this partial "
-                "structure stands them (sagged, grown)")
+                + (f"structure's sag puts them ({n} would at their design poses)" if n else
+                   "structure stands them (none at their design poses either)"))
     tally = Tally()
     for g in grasps[:MAX_GRASPS]:
         places = place_candidates(ctx, element, built, g, full_motion, rejected)
