@@ -9,7 +9,9 @@ nodes shared, grounded on the build plate, printable by construction) in the IRB
 (``abb_irb120_3_58/extruder``, where bench/cases places its extrusion designs), planned in this process
 (one process, motions planned unless ``--no-motion``) with the extrusion tolerance 1.5 mm. "placed" is
 the plan's length when solved, else how many elements the backward search removed (its deepest
-partial sequence). The load average before and after each run is printed: the machine may be shared.
+partial sequence). The load average before and after each run is printed: the machine may be shared;
+the process's CPU time (``CPU (s)``, and per placed element, what the plot shows) is what the planner
+itself spent, which a shared machine stretches less than the wall time.
 Exit 2 when it cannot run (bad arguments, an unwritable plot, a missing cell), with a one-line message.
 """
 
@@ -55,16 +57,17 @@ def run_one(kind: str, n: int, motion: bool, heuristic: str, time_limit: float, 
     req = PlanRequest(process="extrusion", tolerance=TOLERANCE, heuristic=heuristic, seed=seed,
                       time_limit=time_limit, motion=motion)
     load0 = _load()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     plan = api.plan(net, cell, req, timed=False, design_name=net.name, cell_name=CELL)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     st = plan.statistics
     solved = plan.status == "solved"
     placed = len(plan.sequence) if solved else len(plan.report.deepest_sequence if plan.report else [])
-    return {"kind": kind, "n": n, "elements": len(net.bars), "solved": solved,
+    return {"kind": kind, "n": n, "heuristic": heuristic, "elements": len(net.bars), "solved": solved,
             "why": "" if solved else (plan.report.reason if plan.report else plan.status),
             "time_s": wall, "states": st.states_expanded, "backtracks": st.backtracks, "placed": placed,
-            "s_per_element": wall / placed if placed else float("nan"),
+            "s_per_element": wall / placed if placed else float("nan"), "cpu_s": cpu,
+            "cpu_s_per_element": cpu / placed if placed else float("nan"),
             "fea_s": st.time_in.get("fea", 0.0), "primitives_s": st.time_in.get("element_primitives", 0.0),
             "transit_s": st.time_in.get("transit_transfer", 0.0), "load_before": load0, "load_after": _load()}
 
@@ -72,16 +75,19 @@ def run_one(kind: str, n: int, motion: bool, heuristic: str, time_limit: float, 
 def row(r: dict) -> str:
     found = "yes" if r["solved"] else f"no: {r['why']}"
     return (f"| {r['kind']} | {r['n']} | {r['elements']} | {found} | {r['time_s']:.1f} | {r['states']} | "
-            f"{r['backtracks']} | {r['placed']} | {r['s_per_element']:.3f} | {r['fea_s']:.1f} | "
+            f"{r['backtracks']} | {r['placed']} | {r['s_per_element']:.3f} | {r['cpu_s']:.1f} | "
+            f"{r['cpu_s_per_element']:.3f} | {r['fea_s']:.1f} | "
             f"{r['primitives_s']:.1f} | {r['load_before']} / {r['load_after']} |")
 
 
 HEADER = ("| kind | n | elements | solved | time (s) | states | backtracks | placed | s per placed element "
-          "| FEA (s) | primitives (s) | load before / after |\n|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| CPU (s) | CPU s per placed element | FEA (s) | primitives (s) | load before / after |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def plot(rows: list[dict], path: Path, title: str) -> None:
-    """Seconds per placed element against n, one line per kind (hollow markers: not solved), as a PNG."""
+    """CPU seconds per placed element against n, one line per kind and heuristic (hollow markers: not
+    solved), as a PNG."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -91,16 +97,18 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
 
     fig = Figure(figsize=(7.0, 4.2), dpi=100, layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
-    for kind in sorted({r["kind"] for r in rows}):
-        rs = sorted((r for r in rows if r["kind"] == kind and r["placed"]), key=lambda r: r["elements"])
+    for kind, h in sorted({(r["kind"], r.get("heuristic", "")) for r in rows}):
+        rs = sorted((r for r in rows if r["kind"] == kind and r.get("heuristic", "") == h and r["placed"]),
+                    key=lambda r: r["elements"])
         if not rs:
             continue
-        line, = ax.plot([r["elements"] for r in rs], [r["s_per_element"] for r in rs], "-", label=kind)
+        line, = ax.plot([r["elements"] for r in rs], [r["cpu_s_per_element"] for r in rs], "-",
+                        label=f"{kind}, {h}" if h else kind)
         for r in rs:
-            ax.plot([r["elements"]], [r["s_per_element"]], "o", color=line.get_color(),
+            ax.plot([r["elements"]], [r["cpu_s_per_element"]], "o", color=line.get_color(),
                     markerfacecolor=line.get_color() if r["solved"] else "none")
     ax.set_xlabel("elements n")
-    ax.set_ylabel("seconds per placed element")
+    ax.set_ylabel("CPU seconds per placed element")
     ax.set_ylim(bottom=0)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, title="filled: solved, hollow: not solved", title_fontsize=7)
@@ -176,9 +184,9 @@ def main(argv=None) -> int:
     for kind in kinds:
         rs = sorted((r for r in rows if r["kind"] == kind and r["placed"]), key=lambda r: r["elements"])
         if len(rs) >= 2:
-            print(f"{kind}: seconds per placed element {rs[-1]['s_per_element']:.3f} at {rs[-1]['elements']} / "
-                  f"{rs[0]['s_per_element']:.3f} at {rs[0]['elements']} = x{rs[-1]['s_per_element'] / rs[0]['s_per_element']:.2f}"
-                  " (goal <= x2 from 100 to 1000)")
+            print(f"{kind}: CPU seconds per placed element {rs[-1]['cpu_s_per_element']:.3f} at {rs[-1]['elements']} / "
+                  f"{rs[0]['cpu_s_per_element']:.3f} at {rs[0]['elements']} = "
+                  f"x{rs[-1]['cpu_s_per_element'] / rs[0]['cpu_s_per_element']:.2f} (goal <= x2 from 100 to 1000)")
     if args.json:
         from barcli.model import write_atomic
         write_atomic(args.json, json.dumps({"mode": mode, "heuristic": args.heuristic, "seed": args.seed,

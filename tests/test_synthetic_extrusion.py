@@ -120,6 +120,7 @@ def test_bench_scale_plans_a_subset_prints_the_row_and_writes_the_plot(repo_root
     got = json.loads(rows.read_text())["rows"]
     assert [(x["kind"], x["elements"], x["solved"], x["placed"]) for x in got] == [("tower", 30, True, 30)]
     assert got[0]["s_per_element"] == pytest.approx(got[0]["time_s"] / 30)
+    assert 0 < got[0]["cpu_s"] and got[0]["cpu_s_per_element"] == pytest.approx(got[0]["cpu_s"] / 30)
     assert "| tower | 30 | 30 | yes |" in r.stdout
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
