@@ -176,6 +176,35 @@ def test_segment_free_against_finer_recheck(fixed_cell) -> None:
         assert np.max(np.abs(np.diff(np.linspace(q3, q4, n + 1), axis=0))) <= math.radians(1) + 1e-12
 
 
+def test_segment_steps_follow_the_held_grasp(fixed_cell) -> None:
+    """Holding a 2 m bar, its ends sweep further than the TCP: the steps grow so that they too move <= 1 cm
+    per step (by FK here); the same segment asked with another grasp gets a fresh world's count for that
+    grasp, not the one remembered for the first."""
+    kin = RobotKinematics.from_cell(fixed_cell)
+    bar = ((0.0, 0.0, 0.0), (2.0, 0.0, 0.0))
+    net = network([bar + (0.01,)])
+    q3, q4 = np.radians([60, -10, 10, 0, 30, 0]), np.radians([120, 0, 20, 10, 40, 30])
+    by_end, by_middle = np.eye(4), np.eye(4)
+    by_end[0, 3] = 1.0  # the bar's midpoint 1 m along the TCP's x: its far end 2 m out
+    counts = {}
+    with CollisionWorld(fixed_cell, net, kinematics=kin) as w:
+        n_free = w.segment_steps(q3, q4)
+        for name, T in (("end", by_end), ("middle", by_middle), ("end again", by_end)):
+            w.attach(0, T)
+            counts[name] = n = w.segment_steps(q3, q4)
+            Q = q3 + (q4 - q3) * np.linspace(0, 1, n + 1)[:, None]
+            for x in (-1.0, 1.0):  # the bar's two ends
+                tips = kin.fk(Q) @ T @ np.array([x, 0.0, 0.0, 1.0])
+                assert np.linalg.norm(np.diff(tips[:, :3], axis=0), axis=1).max() <= 0.01 + 1e-9, name
+        w.detach()
+        assert w.segment_steps(q3, q4) == n_free
+    with CollisionWorld(fixed_cell, net, kinematics=kin) as fresh:
+        fresh.attach(0, by_middle)
+        assert counts["middle"] == fresh.segment_steps(q3, q4)
+    assert counts["end"] == counts["end again"] != counts["middle"]
+    assert min(counts["end"], counts["middle"]) > n_free
+
+
 def test_persistent_world_agrees_with_fresh_worlds(shared_cases) -> None:
     """Many queries on one world give the answers of a new world per query (no stale contacts)."""
     from barcli.importers import import_file, place_network

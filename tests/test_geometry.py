@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from barcli.model import bar_frame, point_segment_distances, segment_segment_distances
+from barcli.model import bar_frame, point_segment_distances, segment_segment_distance, segment_segment_distances
 
 
 def _brute_distance(p1, q1, p2, q2) -> float:
@@ -82,6 +82,31 @@ def test_segment_segment_distances_one_pair_path() -> None:
     for m in (0, 3, 5, 7, 100):
         assert float(segment_segment_distances(P1[m], Q1[m], P2[m], Q2[m])[0]) == pytest.approx(
             _brute_distance(P1[m], Q1[m], P2[m], Q2[m]), abs=1e-7)
+
+
+def test_one_pair_segment_distance_agrees_with_the_array_one_and_brute_force() -> None:
+    """``segment_segment_distance`` (one pair, as floats) against ``segment_segment_distances`` of a batch on
+    random pairs with points, parallel, collinear, crossing, near-parallel and 1e-10 m short segments, and
+    against dense sampling on some of them."""
+    k = 400
+    P1, Q1, P2, Q2 = _random_segments(k, 5)
+    rng = np.random.default_rng(6)
+    for m in range(8, 40):  # nearly parallel: the second one turned by ~1e-9 rad
+        P2[m], Q2[m] = P1[m] + [0.1, 0.2, 0.0], Q1[m] + [0.1, 0.2, 0.0] + 1e-9 * rng.normal(size=3)
+    for m in range(40, 60):  # one of them 1e-10 m long
+        Q1[m] = P1[m] + 1e-10 * rng.normal(size=3)
+    d, s, t = segment_segment_distances(P1, Q1, P2, Q2)
+    for m in range(k):
+        d1, s1, t1 = segment_segment_distance(P1[m], Q1[m], P2[m], Q2[m])
+        assert isinstance(d1, float) and 0.0 <= s1 <= 1.0 and 0.0 <= t1 <= 1.0
+        assert d1 == pytest.approx(float(d[m]), rel=1e-12, abs=1e-15), m
+        gap = np.linalg.norm(P1[m] + s1 * (Q1[m] - P1[m]) - P2[m] - t1 * (Q2[m] - P2[m]))
+        assert gap == pytest.approx(d1, abs=1e-12), m
+        if m >= 60:  # general position: one closest pair of points, so the same parameters
+            assert (s1, t1) == pytest.approx((float(s[m]), float(t[m])), abs=1e-9), m
+    for m in list(range(0, 12)) + list(range(40, 44)) + [100, 200, 399]:
+        assert segment_segment_distance(P1[m], Q1[m], P2[m], Q2[m])[0] == pytest.approx(
+            _brute_distance(P1[m], Q1[m], P2[m], Q2[m]), abs=1e-7), m
 
 
 def test_point_segment_distances_analytic() -> None:

@@ -28,12 +28,13 @@ a 0.05 mm tolerance is below the accuracy of a physics engine's penetration dept
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal, Optional
 
 import numpy as np
 
-from ..model import BarNetwork, Crossing, crossings, segment_segment_distances
+from ..model import BarNetwork, Crossing, crossings, segment_segment_distance, segment_segment_distances
 
 ContactKind = Literal["clear", "insert", "release", "nozzle"]
 CONTACT_KINDS: tuple[str, ...] = ("clear", "insert", "release", "nozzle")
@@ -44,6 +45,11 @@ DEFAULT_CONTACT_TOLERANCE = 0.00005  # m
 NODE_ZONE = 0.01  # m: a nozzle-tip contact within this of a node is "at" the node
 CROSSING_ZONE = NODE_ZONE  # m: ... within this of a crossing's closest point on the crossed element, "at" it
 PARALLEL_SIN = 1e-3  # bars whose axes make a smaller angle (sin) lie along each other: no crossing point
+
+
+def _norm(v: np.ndarray) -> float:
+    """Length of one 3-vector: what ``np.linalg.norm`` computes for it (sqrt of its dot), without the overhead."""
+    return math.sqrt(float(v.dot(v)))
 
 
 @dataclass(frozen=True)
@@ -142,16 +148,16 @@ class JointContacts:
         design axis or, when it has sagged, on ``chord`` (its displaced axis ends) with ``slack`` (m)."""
         A, B = self._bars[moving], self._bars[other]
         if chord is None:
-            q0, q1 = np.asarray(B.axis.start, dtype=float), np.asarray(B.axis.end, dtype=float)
+            q0, q1 = B.axis.start, B.axis.end
         else:
-            q0, q1 = (np.asarray(v, dtype=float) for v in chord)
-        d, s, t = segment_segment_distances(p0, p1, q0, q1)
-        d, s, t = float(d), float(s), float(t)
-        ca = np.asarray(p0) + s * (np.asarray(p1) - np.asarray(p0))
+            q0, q1 = chord
+        p0, p1, q0, q1 = (np.asarray(v, dtype=float) for v in (p0, p1, q0, q1))
+        d, s, t = segment_segment_distance(p0, p1, q0, q1)  # one pair: plain floats, numpy's bits
+        ca = p0 + s * (p1 - p0)
         cb = q0 + t * (q1 - q0)
         pts = self._points.get((min(moving, other), max(moving, other)), [])
         zone = 2.0 * (A.radius + B.radius) + self.rule.insertion_length + slack
-        at_joint = bool(pts) and all(min(float(np.linalg.norm(x - p)) for p in pts) <= zone for x in (ca, cb))
+        at_joint = bool(pts) and all(min(_norm(x - p) for p in pts) <= zone for x in (ca, cb))
         return JoinedDepth(A.radius + B.radius - d, self.design_overlap(moving, other), at_joint, slack)
 
     def floor_depth(self, element: int, p0: np.ndarray, p1: np.ndarray, floor_z: float) -> tuple[float, float]:

@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 import tempfile
 from dataclasses import dataclass
+from functools import lru_cache
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterable, Mapping, Optional, Sequence
@@ -71,6 +72,7 @@ PLANNER_MARGIN = 0.25
 DEFAULT_RESOLUTION = 0.01  # m of TCP (and held-bar end) travel between checked configurations
 DEFAULT_ANGLE_STEP = math.radians(1.0)  # rad per joint between checked configurations
 FAR = 1.0e4
+STEPS_KEPT = 50_000  # segment_steps results kept (then forgotten all at once)
 GROW_STEP = 5e-5  # m: a posed built bar's growth is rounded up to a multiple of this (few shapes per bar)
 
 
@@ -116,6 +118,8 @@ class CollisionWorld:
         self._jc: Optional[JointContacts] = JointContacts(network, self.rule) if network is not None else None
         self._q_all: Optional[np.ndarray] = None  # the configuration set last
         self._q_tcp: Optional[np.ndarray] = None  # its TCP pose (double precision), when asked for
+        self._q_key: Optional[tuple] = None  # (configuration bytes, scene token) set last
+        self._scene_token = 0  # changes whenever the held bar or the contact kind changes
         self._pieces: dict[int, list[tuple[int, float, float]]] = {}  # element -> (body, from, to) along its axis
         self._pieces_on: set[int] = set()
         self._mesh_static: list[int] = []
@@ -131,6 +135,9 @@ class CollisionWorld:
         self._held: Optional[int] = None
         self._held_off: Optional[tuple] = None
         self._held_T: Optional[np.ndarray] = None
+        self._held_half = 0.0  # m: half the held bar's length
+        self._steps: dict[tuple, int] = {}  # segment_steps, by segment, spacing and held grasp
+        self._held_ends: list[np.ndarray] = []
         self._moving: dict[int, int] = {}  # element -> dynamic body (held or probed)
         self._moving_bodies: set[int] = set()
         self._static: dict[int, int] = {}  # element -> static body (built, at its design pose)
@@ -459,10 +466,15 @@ class CollisionWorld:
         self._held = int(element_id)
         self._held_T = np.asarray(grasp_T, dtype=float)
         self._held_off = pose(self._tcp @ self._held_T @ _BAR_TO_CYL)  # held body in the tool0 frame
+        self._held_half = 0.5 * self.network.bar(self._held).axis.length
+        # its axis ends in the TCP frame (homogeneous), tracked along segments
+        self._held_ends = [self._held_T @ np.array([s, 0.0, 0.0, 1.0]) for s in (-self._held_half, self._held_half)]
         pb.setCollisionFilterGroupMask(b, -1, G_HELD, M_HELD, physicsClientId=self._cid)
+        self._scene_token += 1
 
     def detach(self) -> None:
         """Release the held element (if any)."""
+        self._scene_token += 1
         if self._held is not None:
             b = self._moving[self._held]
             pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=self._cid)
@@ -478,8 +490,11 @@ class CollisionWorld:
     # -- queries -------------------------------------------------------------------------------
     def _set_q(self, q: Sequence[float]) -> None:
         c = self._cid
-        q = [float(v) for v in q]
-        q_all = list(q)
+        q_all = np.array(q, dtype=float).reshape(-1)
+        key = (q_all.tobytes(), self._scene_token)
+        if key == self._q_key:  # the robot (and what it holds) stands there already (a failed check's second look)
+            return
+        q = q_all.tolist()
         if len(q) != self.kin.dof:
             raise KinematicsError(f"configuration has {len(q)} values, the cell has {self.kin.dof} joints")
         if self._synth_track:
@@ -489,7 +504,8 @@ class CollisionWorld:
             pb.resetBasePositionAndOrientation(self.robot, pos, orn, physicsClientId=c)
             q = q[1:]
         pb.resetJointStatesMultiDof(self.robot, self._joint_idx, [[v] for v in q], physicsClientId=c)
-        self._q_all = np.asarray(q_all, dtype=float)
+        self._q_all = q_all
+        self._q_key = key
         self._q_tcp = None  # computed when the rule needs it (held-bar depth, printed part)
         self._update_printed()
         if self._held is not None:
@@ -505,6 +521,7 @@ class CollisionWorld:
         if contact.printing_from is None and self._pieces_on:
             self._show_pieces(None, 0.0)
         self._contact = contact
+        self._scene_token += 1
 
     @property
     def contact(self) -> Contact:
@@ -582,7 +599,7 @@ class CollisionWorld:
 
     def _held_axis(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis ends (m, world) of the held bar at the configuration set last, in double precision."""
-        half = 0.5 * self.network.bar(self._held).axis.length
+        half = self._held_half
         T = self._tcp_pose() @ self._held_T
         return T[:3, 3] - half * T[:3, 0], T[:3, 3] + half * T[:3, 0]
 
@@ -653,6 +670,9 @@ class CollisionWorld:
                 for r in movers:
                     points.extend(cp for cp in pb.getClosestPoints(r, m, self.inflate, physicsClientId=c)
                                   if cp[8] < self.inflate)
+        # outside a nozzle phase the requirement of a pair of parts does not depend on the contact point
+        # (Bullet gives several per pair): asked once per pair and query
+        memo: Optional[dict] = {} if self._contact.kind != "nozzle" else None
         for cp in points:
             d = cp[8]
             a, b = cp[1], cp[2]
@@ -663,7 +683,13 @@ class CollisionWorld:
             if (ea is not None and ea in ignore) or (eb is not None and eb in ignore):
                 continue
             static = self._is_static(a) or self._is_static(b)
-            need = self._requirement(a, cp[3], b, cp[4], cp[6] if self._is_static(b) else cp[5])
+            key = (a, cp[3], b, cp[4])
+            if memo is not None and key in memo:
+                need = memo[key]
+            else:
+                need = self._requirement(a, cp[3], b, cp[4], cp[6] if self._is_static(b) else cp[5])
+                if memo is not None:
+                    memo[key] = need
             if need is None:
                 continue
             # d is measured to the inflated static (true distance ~ d + inflate), to the true mesh, or
@@ -823,6 +849,18 @@ class CollisionWorld:
         move no more than ``resolution`` (m) per interval."""
         a = np.asarray(q1, dtype=float)
         b = np.asarray(q2, dtype=float)
+        # a function of the segment, the spacing and the held bar's grasp only, and planning asks about
+        # the same segment often (a motion checked, then verified; transit paths re-checked): kept
+        key = (a.tobytes(), b.tobytes(), float(resolution), float(angle_step),
+               None if self._held is None else (self._held, self._held_T.tobytes()))
+        n = self._steps.get(key)
+        if n is None:
+            if len(self._steps) >= STEPS_KEPT:
+                self._steps.clear()
+            n = self._steps[key] = self._segment_steps(a, b, resolution, angle_step)
+        return n
+
+    def _segment_steps(self, a: np.ndarray, b: np.ndarray, resolution: float, angle_step: float) -> int:
         dq = np.abs(b - a)
         kinds = self.kin.tcp_chain.kinds
         steps = [dq[k] / (resolution if kinds[k] == "prismatic" else angle_step) for k in range(len(dq))]
@@ -841,10 +879,7 @@ class CollisionWorld:
         T = self.kin.fk(Q)
         pts = [T[:, :3, 3]]
         if self._held is not None:
-            bar = self.network.bar(self._held)
-            half = 0.5 * bar.axis.length
-            for s in (-half, half):
-                p = self._held_T @ np.array([s, 0.0, 0.0, 1.0])
+            for p in self._held_ends:
                 pts.append((T @ p)[:, :3])
         return np.stack(pts, axis=1)
 
@@ -859,9 +894,10 @@ class CollisionWorld:
         ign = tuple(ignore_elements)
         order = _bisection_order(n)
         if include_ends:
-            order = [0, n] + order
+            order = (0, n) + order
+        d = b - a
         for k in order:
-            if not self.is_free(a + (b - a) * (k / n), ign):
+            if not self.is_free(a + d * (k / n), ign):
                 return False
         return True
 
@@ -971,7 +1007,8 @@ class PairDistance:
         return self.distance < self.required
 
 
-def _bisection_order(n: int) -> list[int]:
+@lru_cache(maxsize=4096)
+def _bisection_order(n: int) -> tuple[int, ...]:
     """Interior indices 1..n-1, coarse to fine (midpoint first), as OMPL's discrete motion validator."""
     out: list[int] = []
     seen = {0, n}
@@ -988,4 +1025,4 @@ def _bisection_order(n: int) -> list[int]:
             nxt.append((lo, mid))
             nxt.append((mid, hi))
         queue = nxt
-    return out
+    return tuple(out)

@@ -30,8 +30,13 @@ class Grasp:
 
     @property
     def T_bar_tcp(self) -> np.ndarray:
-        """The TCP in the bar frame."""
-        return invert(self.T_tcp_bar)
+        """The TCP in the bar frame (inverted once: every candidate pose of the grasp asks for it)."""
+        T = self.__dict__.get("_T_bar_tcp")
+        if T is None:
+            T = invert(self.T_tcp_bar)
+            T.setflags(write=False)
+            object.__setattr__(self, "_T_bar_tcp", T)
+        return T
 
     def tcp_pose(self, T_world_bar: np.ndarray) -> np.ndarray:
         """World TCP pose that holds the bar at world pose ``T_world_bar``."""

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 _I4 = np.eye(4)
+_I3 = np.eye(3)
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -45,23 +46,23 @@ class Chain:
         """(m, n) joint values -> (m, 4, 4) tip poses, optionally premultiplied by ``base`` (4x4)."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         m = q.shape[0]
-        T = np.broadcast_to(np.eye(4) if base is None else base, (m, 4, 4)).copy()
+        T = np.empty((m, 4, 4))
+        T[:] = _I4 if base is None else base
+        K3, KK3 = self._k3()
         for k in range(self.dof):
             T = T @ self.before[k]
-            a = self.axes[k]
             if self.kinds[k] == "prismatic":
-                T[:, :3, 3] += (T[:, :3, :3] @ a) * q[:, k:k + 1]
+                T[:, :3, 3] += (T[:, :3, :3] @ self.axes[k]) * q[:, k:k + 1]
             else:
-                K = skew(a)
                 s = np.sin(q[:, k])[:, None, None]
                 c = (1.0 - np.cos(q[:, k]))[:, None, None]
-                R = np.eye(3) + s * K + c * (K @ K)
+                R = _I3 + s * K3[k] + c * KK3[k]
                 T[:, :3, :3] = T[:, :3, :3] @ R
         return T @ self.after
 
     def fk_one(self, q, base: np.ndarray | None = None) -> np.ndarray:
         """FK of one configuration (faster than ``fk_batch`` for a single q): the tip pose, 4x4."""
-        T = np.eye(4) if base is None else np.array(base, dtype=float)
+        T = _I4 if base is None else np.array(base, dtype=float)
         K4, K24 = self._k4()
         for k in range(self.dof):
             v = float(q[k])
@@ -84,6 +85,15 @@ class Chain:
                 K24[k, :3, :3] = K @ K
             cache = (K4, K24)
             object.__setattr__(self, "_k4_cache", cache)
+        return cache
+
+    def _k3(self) -> tuple[list, list]:
+        """Per joint the 3x3 cross-product matrix K of its axis and K @ K (Rodrigues' terms), made once."""
+        cache = self.__dict__.get("_k3_cache")
+        if cache is None:
+            K3 = [skew(a) for a in self.axes]
+            cache = (K3, [K @ K for K in K3])
+            object.__setattr__(self, "_k3_cache", cache)
         return cache
 
     def joint_frames(self, q: np.ndarray, base: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -229,6 +229,7 @@ class RobotKinematics:
         self._track_dir_t = tuple(float(v) for v in self._track_dir)
         self._track_lo = float(self.lower[0]) - LIMIT_EPS if self.has_track else 0.0
         self._track_hi = float(self.upper[0]) + LIMIT_EPS if self.has_track else 0.0
+        self._limits_eps = (self.lower - LIMIT_EPS, self.upper + LIMIT_EPS)  # what every check asks
 
     @staticmethod
     def _frozen(v: Sequence[float]) -> np.ndarray:
@@ -269,7 +270,8 @@ class RobotKinematics:
 
     def within_limits(self, q: np.ndarray, eps: float = LIMIT_EPS) -> bool:
         q = self._check_q(q)
-        return bool(np.all(q >= self.lower - eps) and np.all(q <= self.upper + eps))
+        lo, hi = self._limits_eps if eps == LIMIT_EPS else (self.lower - eps, self.upper + eps)
+        return bool((q >= lo).all() and (q <= hi).all())
 
     # -- inverse kinematics ----------------------------------------------------------------
     def _arm_ik(self, T_base_flange: np.ndarray, track: Optional[float] = None) -> list[tuple[float, ...]]:
