@@ -119,6 +119,7 @@ class CollisionWorld:
         self._q_all: Optional[np.ndarray] = None  # the configuration set last
         self._q_tcp: Optional[np.ndarray] = None  # its TCP pose (double precision), when asked for
         self._q_key: Optional[tuple] = None  # (configuration bytes, scene token) set last
+        self._q_axis: Optional[tuple] = None  # the held bar's axis ends at it, when asked for
         self._scene_token = 0  # changes whenever the held bar or the contact kind changes
         self._pieces: dict[int, list[tuple[int, float, float]]] = {}  # element -> (body, from, to) along its axis
         self._pieces_on: set[int] = set()
@@ -471,6 +472,7 @@ class CollisionWorld:
         self._held_ends = [self._held_T @ np.array([s, 0.0, 0.0, 1.0]) for s in (-self._held_half, self._held_half)]
         pb.setCollisionFilterGroupMask(b, -1, G_HELD, M_HELD, physicsClientId=self._cid)
         self._scene_token += 1
+        self._q_axis = None
 
     def detach(self) -> None:
         """Release the held element (if any)."""
@@ -507,6 +509,7 @@ class CollisionWorld:
         self._q_all = q_all
         self._q_key = key
         self._q_tcp = None  # computed when the rule needs it (held-bar depth, printed part)
+        self._q_axis = None  # the held bar's axis ends there, likewise
         self._update_printed()
         if self._held is not None:
             st = pb.getLinkState(self.robot, self._tool0_idx, computeForwardKinematics=True, physicsClientId=c)
@@ -599,9 +602,11 @@ class CollisionWorld:
 
     def _held_axis(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis ends (m, world) of the held bar at the configuration set last, in double precision."""
-        half = self._held_half
-        T = self._tcp_pose() @ self._held_T
-        return T[:3, 3] - half * T[:3, 0], T[:3, 3] + half * T[:3, 0]
+        if self._q_axis is None:  # once per configuration: every joined-bar contact of the query asks
+            half = self._held_half
+            T = self._tcp_pose() @ self._held_T
+            self._q_axis = (T[:3, 3] - half * T[:3, 0], T[:3, 3] + half * T[:3, 0])
+        return self._q_axis
 
     def _requirement(self, a: int, la: int, b: int, lb: int, point_b) -> Optional[float]:
         """The smallest signed distance (m) the rule allows between two bodies' parts, None: any.
@@ -673,29 +678,34 @@ class CollisionWorld:
         # outside a nozzle phase the requirement of a pair of parts does not depend on the contact point
         # (Bullet gives several per pair): asked once per pair and query
         memo: Optional[dict] = {} if self._contact.kind != "nozzle" else None
+        meshes = self._mesh_static if self.inflate > 0 else ()
+        robot, moving, element_of = self.robot, self._moving_bodies, self._body_element
+        clearance = self.rule.clearance
+        margin = self.inflate - clearance
         for cp in points:
             d = cp[8]
             a, b = cp[1], cp[2]
-            mesh = (a in self._mesh_static or b in self._mesh_static) and self.inflate > 0
+            mesh = bool(meshes) and (a in meshes or b in meshes)
             if d >= (self.inflate if mesh else 0.0):
                 continue
-            ea, eb = self._body_element.get(a), self._body_element.get(b)
-            if (ea is not None and ea in ignore) or (eb is not None and eb in ignore):
-                continue
-            static = self._is_static(a) or self._is_static(b)
+            if ignore:
+                ea, eb = element_of.get(a), element_of.get(b)
+                if (ea is not None and ea in ignore) or (eb is not None and eb in ignore):
+                    continue
+            b_static = b != robot and b not in moving
+            static = b_static or (a != robot and a not in moving)
             key = (a, cp[3], b, cp[4])
             if memo is not None and key in memo:
                 need = memo[key]
             else:
-                need = self._requirement(a, cp[3], b, cp[4], cp[6] if self._is_static(b) else cp[5])
+                need = self._requirement(a, cp[3], b, cp[4], cp[6] if b_static else cp[5])
                 if memo is not None:
                     memo[key] = need
             if need is None:
                 continue
             # d is measured to the inflated static (true distance ~ d + inflate), to the true mesh, or
             # between robot parts; the planner keeps its margin on top of what the rule needs
-            margin = self.inflate - self.rule.clearance
-            if static and not mesh and d >= need - self.rule.clearance:
+            if static and not mesh and d >= need - clearance:
                 continue
             if static and mesh and d >= need + margin:
                 continue

@@ -94,10 +94,8 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
                 continue
             app_poses, ins_poses = ctx.samplers.approach_waypoints(ap, T_final, half, req.insertion_length,
                                                                    ctx.linear_step, ctx.angular_step)
-            tcp_app = [grasp.tcp_pose(P) for P in app_poses]
-            tcp_ins = [grasp.tcp_pose(P) for P in ins_poses]
             # cheap test first: the approach start on the same branch, IK + collision
-            q_start = ctx.reach.near(tcp_app[0], q_final)
+            q_start = ctx.reach.near(grasp.tcp_pose(app_poses[0]), q_final)
             if q_start is None:
                 tally.add("approach: no IK at the approach start")
                 continue
@@ -105,6 +103,8 @@ def place_candidates(ctx: ProcessContext, element: int, built: frozenset, grasp:
             if why:
                 tally.add(f"approach start: {why}")
                 continue
+            tcp_app = [grasp.tcp_pose(P) for P in app_poses]  # the TCP along both, once the start is free
+            tcp_ins = [grasp.tcp_pose(P) for P in ins_poses]
             if full_motion:
                 back, why = ctx.reach.follow(tcp_ins[::-1], q_final, inserting)
                 back_a = None
