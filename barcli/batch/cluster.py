@@ -20,6 +20,10 @@ from ..errors import BarcliError
 ALLOWED_FAILURES = 2
 CONNECT_TIMEOUT_S = 10.0
 WORKER_WAIT_S = 30.0
+# on exit the embedded cluster's worker processes get this long (s) to stop by themselves before they
+# are killed: by then every result the caller wanted is in hand (a portfolio's losers are not), so
+# waiting for their running plans to notice the stop is wasted time (distributed's default is 4 s)
+STOP_GRACE_S = 0.4
 
 
 class ClusterError(BarcliError):
@@ -76,11 +80,26 @@ def connect(workers: Optional[int] = None, scheduler: Optional[str] = None,
         check_workers(client, scheduler or "the local cluster")
         yield client
     finally:
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                _stop_workers(cluster)
         with contextlib.suppress(Exception):
             client.close(timeout=5)
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=10)
+
+
+def _stop_workers(cluster) -> None:
+    """Close the embedded cluster's nannies at once: each worker process has STOP_GRACE_S to exit, then is
+    killed and joined (a nanny that is closing does not restart its worker)."""
+    import asyncio
+
+    async def close_all():
+        await asyncio.gather(*(w.close(timeout=STOP_GRACE_S / 0.8) for w in list(cluster.workers.values())),
+                             return_exceptions=True)
+
+    cluster.sync(close_all)
 
 
 def _reachable(address: str) -> None:
