@@ -23,6 +23,8 @@ MAX_CONNECTION_RETRIES = 50
 # an element that could not be built is retried first only once a bar this close (m) was removed
 NEAR_DISTANCE = 0.25
 NEAR_CHUNK = 20_000  # element pairs compared per numpy pass in near_elements (81 sample pairs each)
+# the clock the request's time limit is read on while joining motions (the search keeps its own)
+clock: Callable[[], float] = time.perf_counter
 
 
 @dataclass
@@ -133,19 +135,32 @@ def find_construction(network: BarNetwork, request: PlanRequest, structure: Stru
     actions_per_step: Optional[list] = None
     t_conn = 0.0
     retries = 0
+    deadline = t_start + request.time_limit
+    out_of_time = False
+
+    def stop_connections() -> bool:
+        """The caller's stop, or the request's time limit run out (the search's own limit ends at the same time)."""
+        nonlocal out_of_time
+        if should_stop is not None and should_stop():
+            return True
+        out_of_time = out_of_time or clock() > deadline
+        return out_of_time
+
     if outcome.found and motion is not None and full_motion:
         while True:
             t0 = time.perf_counter()
             if progress:
                 progress(Progress("motion", len(elements), len(elements), search.stats.states_expanded,
                                   search.stats.backtracks, time.perf_counter() - t_start))
-            joined = motion.plan_connections(outcome.sequence, outcome.element_plans, should_stop)
+            joined = motion.plan_connections(outcome.sequence, outcome.element_plans, stop_connections)
             t_conn += time.perf_counter() - t0
             if joined.actions is not None:
                 actions_per_step = joined.actions
                 break
             if joined.interrupted:
-                outcome = SearchOutcome(False, [], {}, "interrupted", outcome.removal_order,
+                # reported as the search reports them: the user's stop, or the time limit
+                outcome = SearchOutcome(False, [], {}, "time limit" if out_of_time else "interrupted",
+                                        outcome.removal_order,
                                         outcome.element_attempts, outcome.element_successes, outcome.infeasible_states)
                 break
             retries += 1
