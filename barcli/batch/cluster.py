@@ -57,6 +57,7 @@ def connect(workers: Optional[int] = None, scheduler: Optional[str] = None,
 
     _quiet_logs(log_level)
     cluster = None
+    stack = contextlib.ExitStack()
     try:
         if scheduler:
             _reachable(scheduler)
@@ -67,14 +68,19 @@ def connect(workers: Optional[int] = None, scheduler: Optional[str] = None,
                     from None
         else:
             n = workers or default_workers()
+            method = start_worker_processes()
+            # the method stays set while the cluster lives: a nanny restarting a dead worker reads it again
+            stack.enter_context(dask.config.set({"distributed.worker.multiprocessing-method": method}))
             with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
                 # dashboard on a free port: the default 8787 may be taken by another cluster
                 cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                                        silence_logs=log_level, host="127.0.0.1")
             client = Client(cluster, set_as_default=False)
     except ClusterError:
+        stack.close()
         raise
     except Exception as e:  # noqa: BLE001 - the embedded cluster could not start
+        stack.close()
         raise ClusterError(f"cannot start a local Dask cluster: {type(e).__name__}: {e}", where="--workers") from None
     try:
         check_workers(client, scheduler or "the local cluster")
@@ -88,6 +94,41 @@ def connect(workers: Optional[int] = None, scheduler: Optional[str] = None,
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=10)
+        stack.close()
+
+
+def start_worker_processes() -> str:
+    """Start, in the background, the fork server the embedded cluster's worker processes are forked from,
+    with the planner's modules imported once there (not once per worker); returns the start method.
+
+    Call it early (before loading a design) to overlap that import with the caller's own work. Where
+    there is no fork server (not POSIX) or Dask is configured otherwise, Dask's own method is kept.
+    """
+    import multiprocessing
+
+    import dask
+    import distributed  # noqa: F401 - registers Dask's distributed.* settings
+
+    method = dask.config.get("distributed.worker.multiprocessing-method")
+    if method != "spawn" or "forkserver" not in multiprocessing.get_all_start_methods():
+        return method
+    from distributed.utils import get_mp_context
+
+    from .tasks import WARM_MODULES
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        ctx = get_mp_context()  # Dask sets its own preload once; ours replaces it before the server starts
+    ctx.set_forkserver_preload(["distributed", *WARM_MODULES])
+    # what Dask sets before it spawns a worker (one BLAS thread, malloc trimming, a fixed hash seed) must be
+    # in the server's environment: the workers are forked from it with the modules already loaded
+    env = {k: os.environ.get(k, str(v)) for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+           if v is not None}
+    env.setdefault("PYTHONHASHSEED", "6640")
+    os.environ.update(env)
+    from multiprocessing import forkserver
+
+    forkserver.ensure_running()
+    return "forkserver"
 
 
 def _stop_workers(cluster) -> None:

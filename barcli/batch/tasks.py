@@ -46,14 +46,18 @@ def worker_version() -> str:
     return __version__
 
 
-def warm_up() -> str:
-    """Import the planner's modules (PyBullet, OMPL, the FEA) once, before the first task is timed."""
-    from .. import api  # noqa: F401
-    from ..fea import StructuralModel  # noqa: F401
-    from ..motion import MotionPlanner  # noqa: F401
-    from ..search.planner import plan_construction  # noqa: F401
-    from ..export.timing import time_parameterize_plan  # noqa: F401
+# the planner's modules (PyBullet, OMPL, the FEA): imported by warm_up, and by the embedded cluster's
+# fork server before it forks the worker processes (barcli.batch.cluster)
+WARM_MODULES = ("barcli.api", "barcli.fea", "barcli.motion", "barcli.search.planner", "barcli.export.timing",
+                "barcli.batch.tasks")
 
+
+def warm_up() -> str:
+    """Import the planner's modules once, before the first task is timed; returns this worker's barcli version."""
+    import importlib
+
+    for name in WARM_MODULES:
+        importlib.import_module(name)
     return worker_version()
 
 

@@ -121,6 +121,10 @@ def run(args: argparse.Namespace) -> int:
     from ..model import save_document
 
     build_request(args)  # flag errors first, before reading the design
+    if (args.workers is not None or args.portfolio) and not args.scheduler:
+        from ..batch.cluster import start_worker_processes
+
+        start_worker_processes()  # the local cluster's workers import barcli while the design loads
     network = api.load_design(args.design)
     request = build_request(args, network)
     if args.workers is not None or args.scheduler or args.portfolio:
