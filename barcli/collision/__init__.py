@@ -9,7 +9,7 @@ with CollisionWorld(cell, network) as world:
 ```
 """
 
-from .deformed import BarPose, DeformedPoses, bar_poses
+from .deformed import BarPose, BarStations, DeformedPoses
 from .contact import (CLEAR, CONTACT_KINDS, CROSSING_ZONE, Contact, ContactKind, ContactRule, JointContacts,
                       crossing_contacts)
 from .world import (
@@ -24,4 +24,4 @@ from .world import (
 
 __all__ = ["BarPose", "CLEAR", "CONTACT_KINDS", "CROSSING_ZONE", "Contact", "ContactKind", "ContactRule", "CollisionWorld",
            "DEFAULT_ANGLE_STEP", "DEFAULT_RESOLUTION", "DeformedPoses", "JointContacts", "NOZZLE_LINK", "PLANNER_MARGIN",
-           "PairDistance", "TOOL_LINK", "bar_poses", "crossing_contacts"]
+           "PairDistance", "TOOL_LINK", "BarStations", "crossing_contacts"]

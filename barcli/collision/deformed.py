@@ -146,12 +146,6 @@ class BarStations:
         return {b: BarPose(start=a[i], end=e[i], grow=float(grow[i]), joint_slack=slack[b]) for i, b in enumerate(ids)}
 
 
-def bar_poses(shape: DeformedShape, network: BarNetwork, stations: int = STATIONS) -> dict[int, BarPose]:
-    """The ``BarPose`` of every bar of a deformed partial structure (see the module doc); for many
-    structures of one design, make its ``BarStations`` once."""
-    return BarStations(shape.model, network, stations).poses(shape)
-
-
 class DeformedPoses:
     """Built-bar poses per partial structure from a structural model, cached per set of bars.
 
