@@ -5,6 +5,8 @@
 
 ``--check`` times each solved plan (not counted in the wall time) and runs ``barcli check`` on it:
 the table then says whether the plan is sound and its smallest clearance (check's own measure).
+Times are the wall and the CPU seconds of ``api.plan`` in this process (CPU is what the planner
+itself spent, which other sessions' load distorts far less) and wall seconds per element of the design.
 Columns also give the largest fit-up gap and the largest displacement of a built bar near the
 robot that the plan records (issue 13). The script runs against any barcli version that has
 ``barcli.api`` (missing figures print "-"), so old and new can be compared side by side:
@@ -50,10 +52,10 @@ def main() -> int:
         print(f"bench/plan.py: {e}", file=sys.stderr)
         return 2
     rows: list[dict] = []
-    print("| case | process | bars | heuristic | found | wall time (s) | states | backtracks | max deformation (mm) "
-          "| tolerance (mm) | max fit-up gap (mm) | max displacement near robot (mm) | check | min clearance (mm) "
+    print("| case | process | bars | heuristic | found | wall time (s) | CPU (s) | s per element | states | backtracks "
+          "| max deformation (mm) | tolerance (mm) | max fit-up gap (mm) | max displacement near robot (mm) | check | min clearance (mm) "
           "| paper (min) | reference here (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in names:
         case = load_case(args.cases_dir, name, cases)
         ref = case.record.reference.summary() if case.record.reference else "-"
@@ -61,14 +63,15 @@ def main() -> int:
         for h in args.heuristics.split(","):
             req = PlanRequest(process=case.process, tolerance=case.tolerance, heuristic=h, seed=args.seed,
                               time_limit=args.time_limit, motion=not args.no_motion)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             plan = api.plan(case.network, cell, req, timed=False, design_name=name, cell_name=case.cell)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             st = plan.statistics
             row = {"case": name, "process": case.process, "bars": len(case.network.bars), "heuristic": h,
                    "solved": plan.status == "solved",
                    "reason": plan.report.reason if plan.report and plan.status != "solved" else "",
-                   "wall_time_s": round(wall, 2), "states": st.states_expanded, "backtracks": st.backtracks,
+                   "wall_time_s": round(wall, 2), "cpu_time_s": round(cpu, 2),
+                   "s_per_element": round(wall / max(1, len(case.network.bars)), 3), "states": st.states_expanded, "backtracks": st.backtracks,
                    "max_deformation_mm": _mm(max((s.max_deformation or 0.0) for s in plan.steps)
                                              if plan.steps else None),
                    "tolerance_mm": case.tolerance * 1e3,
@@ -115,7 +118,7 @@ def _line(r: dict, case, ref: str) -> str:
     found = "yes" if r["solved"] else "no: " + r["reason"]
     chk = "-" if r["check"] is None else ("sound" if r["check"] else f"{len(r['check_problems'])}+ problems")
     return (f"| {r['case']} | {r['process']} | {r['bars']} | {r['heuristic']} | {found} | {r['wall_time_s']:.1f} | "
-            f"{r['states']} | {r['backtracks']} | {_fmt(r['max_deformation_mm'])} | {r['tolerance_mm']:.1f} | "
+            f"{r['cpu_time_s']:.1f} | {r['s_per_element']:.2f} | {r['states']} | {r['backtracks']} | {_fmt(r['max_deformation_mm'])} | {r['tolerance_mm']:.1f} | "
             f"{_fmt(r['max_fit_up_gap_mm'])} | {_fmt(r['max_displacement_near_robot_mm'])} | {chk} | "
             f"{_fmt(r['min_clearance_mm'], '.3f')} | {case.paper_minutes if case.paper_minutes else '-'} | {ref} |")
 
