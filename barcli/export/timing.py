@@ -23,8 +23,11 @@ spline. Times are strictly increasing.
 
 from __future__ import annotations
 
+import importlib
 import logging
 import math
+import sys
+import types
 from functools import lru_cache
 from typing import Callable, Optional, Sequence
 
@@ -131,9 +134,33 @@ def _rest_to_rest_fallback(path: np.ndarray, v: np.ndarray, a: np.ndarray) -> np
     return np.array(t)
 
 
+class _PyplotOnUse(types.ModuleType):
+    """Stands for ``matplotlib.pyplot`` in toppra's namespace: the real module is imported on first use."""
+
+    def __getattr__(self, name: str):
+        return getattr(importlib.import_module("matplotlib.pyplot"), name)
+
+
+def _import_toppra():
+    """``toppra`` without loading ``matplotlib.pyplot``: toppra imports it at import time for plots barcli
+    never draws (0.6-0.8 s CPU of every timed plan). While toppra loads, a stand-in takes pyplot's place
+    in ``sys.modules`` (then removed again, so every other import gets the real module)."""
+    if "toppra" not in sys.modules and "matplotlib.pyplot" not in sys.modules:
+        sys.modules["matplotlib.pyplot"] = _PyplotOnUse("matplotlib.pyplot")
+        try:
+            import toppra  # noqa: F401
+            import toppra.algorithm  # noqa: F401
+        finally:
+            if isinstance(sys.modules.get("matplotlib.pyplot"), _PyplotOnUse):
+                del sys.modules["matplotlib.pyplot"]
+    import toppra
+    return toppra
+
+
 @lru_cache(maxsize=64)
 def _constraints(v: tuple[float, ...], a: tuple[float, ...]):
     """TOPP-RA box constraints (cached: building them formats strings and costs more than solving)."""
+    _import_toppra()
     import toppra.constraint as constraint
 
     vv, aa = np.array(v), np.array(a)
@@ -145,7 +172,7 @@ def _constraints(v: tuple[float, ...], a: tuple[float, ...]):
 
 def _toppra_times(path: np.ndarray, v: np.ndarray, a: np.ndarray) -> Optional[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """TOPP-RA on a cubic spline through ``path``: (times, velocities, accelerations) at its points."""
-    import toppra as ta
+    ta = _import_toppra()
     import toppra.algorithm as algo
     n, dof = path.shape
     # path coordinate: chord length in limit-normalised joint space, so s is well scaled
