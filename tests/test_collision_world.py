@@ -205,6 +205,50 @@ def test_segment_steps_follow_the_held_grasp(fixed_cell) -> None:
     assert min(counts["end"], counts["middle"]) > n_free
 
 
+def test_batched_segment_samples_agree_with_one_by_one(fixed_cell) -> None:
+    """``segment_free`` sets its samples in batches (the held bar's pose from batched FK once a few are
+    free): on 120 segments through a field of posts, holding a 1.2 m bar and not, its verdict is the
+    one of checking every sample ``a + (b - a) * (k / n)`` with ``is_free``, and after a free segment
+    the held bar stands where PyBullet's flange frame puts it at the sample set last (to 1e-9 m)."""
+    from barcli.collision.bullet import pb
+
+    posts = [((x, y, 0.0), (x, y, 2.0), 0.03) for x in (1.2, 1.8) for y in (-0.8, 0.0, 0.8)]
+    kin = RobotKinematics.from_cell(fixed_cell)
+    rng = np.random.default_rng(3)
+    grasp = np.eye(4)
+    grasp[0, 3] = 0.3  # the bar's midpoint 0.3 m along the TCP's x
+    verdicts = []
+    with CollisionWorld(fixed_cell, network(posts + [((0.0, 0.0, 0.0), (1.2, 0.0, 0.0), 0.01)]),
+                        kinematics=kin) as w:
+        w.set_built(range(len(posts)))
+        for held in (False, True):
+            if held:
+                w.attach(len(posts), grasp)
+            for i in range(60):
+                a = rng.uniform(kin.lower, kin.upper) * 0.5
+                b = a + rng.normal(0.0, 0.25, kin.dof)
+                # odd: the segment new (its samples' FK comes with its step count); even: the step count
+                # remembered (FK of the samples left)
+                if not i % 2:
+                    w.segment_steps(a, b)
+                batched = w.segment_free(a, b)
+                if held and batched:
+                    body = w._moving[len(posts)]
+                    p, o = pb.getBasePositionAndOrientation(body, physicsClientId=w._cid)
+                    last = w._q_all.copy()  # the sample set last (midpoints first: not b)
+                    n = w.segment_steps(a, b)
+                    assert any(np.array_equal(last, a + (b - a) * (k / n)) for k in range(n + 1))
+                    w._q_key = None
+                    w._set_q(last)  # the flange frame's pose of the bar there
+                    p2, o2 = pb.getBasePositionAndOrientation(body, physicsClientId=w._cid)
+                    assert np.allclose(p, p2, atol=1e-9) and min(np.abs(np.array(o) - o2).max(),
+                                                                 np.abs(np.array(o) + o2).max()) < 1e-7
+                n = w.segment_steps(a, b)
+                assert batched == all(w.is_free(a + (b - a) * (k / n)) for k in range(n + 1))
+                verdicts.append(batched)
+    assert 20 < sum(verdicts) < 100  # both verdicts well represented
+
+
 def test_persistent_world_agrees_with_fresh_worlds(shared_cases) -> None:
     """Many queries on one world give the answers of a new world per query (no stale contacts)."""
     from barcli.importers import import_file, place_network
@@ -403,3 +447,20 @@ def test_user_cell_with_relative_mesh_obstacle(tmp_path) -> None:
     (tmp_path / "cell.json").write_text(json.dumps(doc))
     with pytest.raises(InputError, match=r"\$\.data\.obstacles\[0\]\.path: path '../rock.stl' leaves"):
         load_cell(tmp_path / "cell.json")
+
+
+def test_batched_quaternions_are_pybullets() -> None:
+    """``quaternions`` (many rotations at once) agrees with ``bullet.quaternion`` row by row, every branch
+    (random rotations and the half turns about each axis, whose trace is -1), and PyBullet turns each
+    back into its matrix."""
+    from scipy.spatial.transform import Rotation
+
+    from barcli.collision.bullet import pb, quaternion
+    from barcli.collision.world import quaternions
+
+    R = np.concatenate([Rotation.random(2000, random_state=5).as_matrix(),
+                        np.array([np.diag(d) for d in ((1, -1, -1), (-1, 1, -1), (-1, -1, 1), (1, 1, 1))], float)])
+    Q = quaternions(R)
+    assert np.abs(Q - np.array([quaternion(r) for r in R])).max() < 1e-15
+    for r, q in zip(R[::50], Q[::50]):
+        assert np.abs(np.array(pb.getMatrixFromQuaternion(q.tolist())).reshape(3, 3) - r).max() < 1e-12

@@ -62,6 +62,18 @@ def test_fk_matches_pybullet(kin: RobotKinematics) -> None:
     assert worst_rot < 1e-6  # quaternions come back as float32 too
 
 
+def test_fk_many_is_fk_to_rounding(kin: RobotKinematics) -> None:
+    """The column-by-column batched FK (segment samples) gives each configuration's ``fk`` (one 4x4
+    product per joint) to 1e-12, for one configuration and for many."""
+    Q = _random_q(kin, 400, 7)
+    T = kin.fk_many(Q)
+    ref = np.array([kin.fk(q) for q in Q])
+    assert T.shape == (400, 4, 4)
+    assert np.abs(T - ref).max() < 1e-12
+    assert np.abs(kin.fk_many(Q[:1])[0] - ref[0]).max() < 1e-12
+    assert np.array_equal(T[:, 3], np.tile([0.0, 0.0, 0.0, 1.0], (400, 1)))
+
+
 def test_fk_matches_compas_robots(kin: RobotKinematics) -> None:
     """An independent double-precision FK (compas_robots) of the same URDF agrees to 1e-9 m / 1e-9."""
     compas_robots = pytest.importorskip("compas_robots")

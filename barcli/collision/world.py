@@ -73,6 +73,7 @@ DEFAULT_RESOLUTION = 0.01  # m of TCP (and held-bar end) travel between checked 
 DEFAULT_ANGLE_STEP = math.radians(1.0)  # rad per joint between checked configurations
 FAR = 1.0e4
 STEPS_KEPT = 50_000  # segment_steps results kept (then forgotten all at once)
+FEW_SAMPLES = 8  # a segment's first samples set the held bar from PyBullet's flange frame, the rest from batched FK
 GROW_STEP = 5e-5  # m: a posed built bar's growth is rounded up to a multiple of this (few shapes per bar)
 
 
@@ -467,6 +468,7 @@ class CollisionWorld:
         self._held = int(element_id)
         self._held_T = np.asarray(grasp_T, dtype=float)
         self._held_off = pose(self._tcp @ self._held_T @ _BAR_TO_CYL)  # held body in the tool0 frame
+        self._held_cyl = self._held_T @ _BAR_TO_CYL  # held body in the TCP frame
         self._held_half = 0.5 * self.network.bar(self._held).axis.length
         # its axis ends in the TCP frame (homogeneous), tracked along segments
         self._held_ends = [self._held_T @ np.array([s, 0.0, 0.0, 1.0]) for s in (-self._held_half, self._held_half)]
@@ -668,13 +670,16 @@ class CollisionWorld:
         c = self._cid
         pb.performCollisionDetection(physicsClientId=c)
         out: list[tuple[str, str]] = []
-        points = list(pb.getContactPoints(physicsClientId=c))
+        points = pb.getContactPoints(physicsClientId=c)
         if self._mesh_static and self.inflate > 0:  # meshes are not inflated: ask how close they are
+            points = list(points)
             movers = [self.robot] + ([self._moving[self._held]] if self._held is not None else [])
             for m in self._mesh_static:
                 for r in movers:
                     points.extend(cp for cp in pb.getClosestPoints(r, m, self.inflate, physicsClientId=c)
                                   if cp[8] < self.inflate)
+        if not points:
+            return out
         # outside a nozzle phase the requirement of a pair of parts does not depend on the contact point
         # (Bullet gives several per pair): asked once per pair and query
         memo: Optional[dict] = {} if self._contact.kind != "nozzle" else None
@@ -857,36 +862,43 @@ class CollisionWorld:
         """Intervals the straight joint-space segment q1 -> q2 is cut into: no joint moves more than
         ``angle_step`` (rad; the track no more than ``resolution`` m) and the TCP and the held bar's ends
         move no more than ``resolution`` (m) per interval."""
-        a = np.asarray(q1, dtype=float)
-        b = np.asarray(q2, dtype=float)
+        return self._steps_of(np.asarray(q1, dtype=float), np.asarray(q2, dtype=float), resolution, angle_step)[0]
+
+    def _steps_of(self, a: np.ndarray, b: np.ndarray, resolution: float, angle_step: float
+                  ) -> tuple[int, Optional[np.ndarray]]:
+        """``segment_steps`` n and, when just measured, the TCP poses (n + 1, 4, 4) at the samples
+        ``a + (b - a) * (k / n)`` (None when remembered)."""
         # a function of the segment, the spacing and the held bar's grasp only, and planning asks about
         # the same segment often (a motion checked, then verified; transit paths re-checked): kept
         key = (a.tobytes(), b.tobytes(), float(resolution), float(angle_step),
                None if self._held is None else (self._held, self._held_T.tobytes()))
         n = self._steps.get(key)
-        if n is None:
-            if len(self._steps) >= STEPS_KEPT:
-                self._steps.clear()
-            n = self._steps[key] = self._segment_steps(a, b, resolution, angle_step)
-        return n
+        if n is not None:
+            return n, None
+        if len(self._steps) >= STEPS_KEPT:
+            self._steps.clear()
+        n, T = self._segment_steps(a, b, resolution, angle_step)
+        self._steps[key] = n
+        return n, T
 
-    def _segment_steps(self, a: np.ndarray, b: np.ndarray, resolution: float, angle_step: float) -> int:
+    def _segment_steps(self, a: np.ndarray, b: np.ndarray, resolution: float, angle_step: float
+                       ) -> tuple[int, Optional[np.ndarray]]:
         dq = np.abs(b - a)
         kinds = self.kin.tcp_chain.kinds
         steps = [dq[k] / (resolution if kinds[k] == "prismatic" else angle_step) for k in range(len(dq))]
         n = max(1, int(math.ceil(max(steps) - 1e-12)))
         for _ in range(3):
-            t = np.linspace(0.0, 1.0, n + 1)[:, None]
-            pts = self._tracked_points(a + t * (b - a))
+            t = (np.arange(n + 1, dtype=float) / n)[:, None]  # the samples' own k / n
+            T = self.kin.fk_many(a + t * (b - a))
+            pts = self._tracked_points(T)
             step = float(np.max(np.linalg.norm(np.diff(pts, axis=0), axis=2)))
             if step <= resolution * (1 + 1e-9):
-                break
+                return n, T
             n = int(math.ceil(n * step / resolution * 1.05))
-        return n
+        return n, None
 
-    def _tracked_points(self, Q: np.ndarray) -> np.ndarray:
-        """(m, k, 3): TCP and, when a bar is held, its two axis ends, for configurations Q."""
-        T = self.kin.fk(Q)
+    def _tracked_points(self, T: np.ndarray) -> np.ndarray:
+        """(m, k, 3): TCP and, when a bar is held, its two axis ends, for TCP poses T (m, 4, 4)."""
         pts = [T[:, :3, 3]]
         if self._held is not None:
             for p in self._held_ends:
@@ -900,16 +912,67 @@ class CollisionWorld:
         and held-bar travel, <= 1 deg per joint by default), midpoints first."""
         a = np.asarray(q1, dtype=float)
         b = np.asarray(q2, dtype=float)
-        n = self.segment_steps(a, b, resolution, angle_step)
+        n, T = self._steps_of(a, b, resolution, angle_step)
         ign = tuple(ignore_elements)
         order = _bisection_order(n)
         if include_ends:
             order = (0, n) + order
         d = b - a
-        for k in order:
-            if not self.is_free(a + d * (k / n), ign):
+        if self.exact or self._synth_track or self._contact.printing_from is not None:
+            for k in order:
+                if not self.is_free(a + d * (k / n), ign):
+                    return False
+            return True
+        return self._samples_free(a, d, n, order, ign, T)
+
+    def _samples_free(self, a: np.ndarray, d: np.ndarray, n: int, order: tuple[int, ...], ign: tuple,
+                      T: Optional[np.ndarray]) -> bool:
+        """``is_free`` of the samples ``a + d * (k / n)`` for k in ``order`` (the same configurations, bit for
+        bit) with less work per sample: the configurations made together, and the held bar's poses
+        from the TCP poses ``T`` of the samples (``_steps_of``; else from FK of the samples left once
+        ``FEW_SAMPLES`` are free, before that from PyBullet's flange frame). Planner mode, no track or
+        printing."""
+        c, robot, jidx, token = self._cid, self.robot, self._joint_idx, self._scene_token
+        held = self._held
+        body = self._moving[held] if held is not None else None
+        reset_joints, reset_base = pb.resetJointStatesMultiDof, pb.resetBasePositionAndOrientation
+        m = len(order)
+        ks = np.array(order, dtype=float)
+        Q = a + d * (ks / n)[:, None]
+        rows = Q.tolist()
+        pos = orn = None
+        for j in range(m):
+            q = Q[j]
+            key = (q.tobytes(), token)
+            if key != self._q_key:
+                reset_joints(robot, jidx, [[v] for v in rows[j]], physicsClientId=c)
+                if body is not None:
+                    if pos is None and (T is not None or m - j > FEW_SAMPLES) and j >= FEW_SAMPLES:
+                        Ts = T[np.array(order[j:])] if T is not None else self.kin.fk_many(Q[j:])
+                        pos, orn = self._held_poses(Ts)
+                        pos, orn = [None] * j + pos, [None] * j + orn
+                    if pos is not None:
+                        reset_base(body, pos[j], orn[j], physicsClientId=c)
+                    else:
+                        st = pb.getLinkState(robot, self._tool0_idx, physicsClientId=c)
+                        reset_base(body, *pb.multiplyTransforms(st[4], st[5], self._held_off[0], self._held_off[1]),
+                                   physicsClientId=c)
+                self._q_all = q
+                self._q_key = key
+                self._q_tcp = None
+                self._q_axis = None
+            if self._contacts(ign, True):
                 return False
         return True
+
+    def _held_poses(self, T: np.ndarray) -> tuple[list, list]:
+        """Positions and quaternions (lists) of the held body at TCP poses T (m, 4, 4)."""
+        C = self._held_cyl
+        m = len(T)
+        R = T[:, :3, :3]
+        P = (R.reshape(m * 3, 3) @ C[:3, 3]).reshape(m, 3) + T[:, :3, 3]
+        Rc = (np.ascontiguousarray(R).reshape(m * 3, 3) @ C[:3, :3]).reshape(m, 3, 3)
+        return P.tolist(), quaternions(Rc).tolist()
 
     def design_conflicts(self, skip=()) -> list[tuple[int, int, float]]:
         """Pairs of bars that are not joined but that the design itself puts closer than ``clearance``
@@ -1036,3 +1099,32 @@ def _bisection_order(n: int) -> tuple[int, ...]:
             nxt.append((mid, hi))
         queue = nxt
     return tuple(out)
+
+
+def quaternions(R: np.ndarray) -> np.ndarray:
+    """(m, 4) PyBullet quaternions (x, y, z, w) of (m, 3, 3) rotation matrices (``bullet.quaternion``'s
+    branches, row by row)."""
+    m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
+    t = m00 + m11 + m22
+    d21, d02, d10 = R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]
+    s01, s02, s12 = R[:, 0, 1] + R[:, 1, 0], R[:, 0, 2] + R[:, 2, 0], R[:, 1, 2] + R[:, 2, 1]
+    out = np.empty((len(R), 4))
+    b0 = t > 0
+    b1 = ~b0 & (m00 > m11) & (m00 > m22)
+    b2 = ~b0 & ~b1 & (m11 > m22)
+    b3 = ~(b0 | b1 | b2)
+    if b0.any():
+        s = 0.5 / np.sqrt(t[b0] + 1.0)
+        out[b0] = np.stack([d21[b0] * s, d02[b0] * s, d10[b0] * s, 0.25 / s], axis=1)
+    for sel, diag, cols in ((b1, m00 - m11 - m22, 0), (b2, m11 - m00 - m22, 1), (b3, m22 - m00 - m11, 2)):
+        if not sel.any():
+            continue
+        s = 2.0 * np.sqrt(1.0 + diag[sel])
+        if cols == 0:
+            q = (0.25 * s, s01[sel] / s, s02[sel] / s, d21[sel] / s)
+        elif cols == 1:
+            q = (s01[sel] / s, 0.25 * s, s12[sel] / s, d02[sel] / s)
+        else:
+            q = (s02[sel] / s, s12[sel] / s, 0.25 * s, d10[sel] / s)
+        out[sel] = np.stack(q, axis=1)
+    return out

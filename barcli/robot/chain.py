@@ -60,6 +60,57 @@ class Chain:
                 T[:, :3, :3] = T[:, :3, :3] @ R
         return T @ self.after
 
+    def fk_many(self, q: np.ndarray) -> np.ndarray:
+        """(m, n) joint values -> (m, 4, 4) tip poses, as ``fk_batch`` (to rounding) but column by column:
+        joints about or along a coordinate axis of their frame mix two columns of the rotation, fixed
+        transforms without rotation only add to the position, so the work is a few elementwise
+        operations per joint instead of a 4x4 product per configuration (many configurations, such
+        as the samples of a segment, at a fraction of the cost)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        m = q.shape[0]
+        R = np.empty((m, 3, 3))
+        R[:] = _I3
+        p = np.zeros((m, 3))
+        for k, (shift, turn, prismatic, i, sign, ax) in enumerate(self._columns()):
+            for c, v in shift:
+                p += R[:, :, c] * v
+            if turn is not None:
+                R = (R.reshape(m * 3, 3) @ turn).reshape(m, 3, 3)
+            if prismatic:
+                p += (R[:, :, i] * (sign * q[:, k:k + 1])) if i >= 0 else (R @ ax) * q[:, k:k + 1]
+            elif i >= 0:
+                j, l = (i + 1) % 3, (i + 2) % 3
+                ang = q[:, k:k + 1] if sign > 0 else -q[:, k:k + 1]
+                cos, sin = np.cos(ang), np.sin(ang)
+                cj, cl = R[:, :, j].copy(), R[:, :, l]
+                R[:, :, j] = cj * cos + cl * sin
+                R[:, :, l] = cl * cos - cj * sin
+            else:
+                R = R @ np.stack([rotation(ax, float(x)) for x in q[:, k]])
+        A = self.after
+        T = np.zeros((m, 4, 4))
+        T[:, :3, 3] = p + R @ A[:3, 3]
+        T[:, :3, :3] = (R.reshape(m * 3, 3) @ A[:3, :3]).reshape(m, 3, 3)
+        T[:, 3, 3] = 1.0
+        return T
+
+    def _columns(self) -> list[tuple]:
+        """Per joint, made once: the fixed transform's translation terms (column, value) and rotation
+        (None if identity), prismatic?, the coordinate axis (-1: a general axis), its sign, the axis."""
+        cache = self.__dict__.get("_columns_cache")
+        if cache is None:
+            cache = []
+            for k in range(self.dof):
+                B, ax = self.before[k], np.asarray(self.axes[k], dtype=float)
+                shift = tuple((c, float(B[c, 3])) for c in range(3) if B[c, 3] != 0.0)
+                turn = None if np.array_equal(B[:3, :3], _I3) else np.array(B[:3, :3])
+                i = int(np.argmax(np.abs(ax)))
+                unit = abs(ax[i]) == 1.0 and np.count_nonzero(ax) == 1
+                cache.append((shift, turn, self.kinds[k] == "prismatic", i if unit else -1,
+                              float(np.sign(ax[i])), ax))
+            object.__setattr__(self, "_columns_cache", cache)
+        return cache
+
     def fk_one(self, q, base: np.ndarray | None = None) -> np.ndarray:
         """FK of one configuration (faster than ``fk_batch`` for a single q): the tip pose, 4x4."""
         T = _I4 if base is None else np.array(base, dtype=float)

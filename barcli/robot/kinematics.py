@@ -257,6 +257,11 @@ class RobotKinematics:
         q = self._check_q(q)
         return self.tcp_chain.fk_one(q) if q.ndim == 1 else self.tcp_chain.fk_batch(q)
 
+    def fk_many(self, q: np.ndarray) -> np.ndarray:
+        """TCP poses of many configurations, (m, dof) -> (m, 4, 4): ``fk`` to rounding, faster for many
+        (``Chain.fk_many``)."""
+        return self.tcp_chain.fk_many(self._check_q(q))
+
     def fk_flange(self, q: np.ndarray) -> np.ndarray:
         """tool0 (flange) pose(s) in the world, shapes as ``fk``."""
         q = self._check_q(q)
