@@ -464,3 +464,37 @@ def test_batched_quaternions_are_pybullets() -> None:
     assert np.abs(Q - np.array([quaternion(r) for r in R])).max() < 1e-15
     for r, q in zip(R[::50], Q[::50]):
         assert np.abs(np.array(pb.getMatrixFromQuaternion(q.tolist())).reshape(3, 3) - r).max() < 1e-12
+
+
+def test_world_keeps_few_moving_bodies_and_the_same_verdicts(fixed_cell) -> None:
+    """Holding eight bars in turn (and probing one at its place) leaves at most ``MOVING_KEPT`` moving
+    bodies in PyBullet (each body costs every query), and each held bar gives the verdicts of a fresh
+    world holding it, at 40 configurations near a post, also after its body was removed and made again."""
+    from barcli.collision.bullet import pb
+    from barcli.collision.world import MOVING_KEPT
+
+    kin = RobotKinematics.from_cell(fixed_cell)
+    bars = [((1.4, 0.0, 0.0), (1.4, 0.0, 2.0), 0.03)] + [((0.0, 0.0, 3.0), (0.4 + 0.1 * i, 0.0, 3.0), 0.01)
+                                                        for i in range(8)]
+    net = network(bars)
+    rng = np.random.default_rng(2)
+    Q = [np.radians([0, 20, 10, 0, 30, 0]) + rng.normal(0.0, 0.3, 6) for _ in range(40)]
+    grasp = np.eye(4)
+    with CollisionWorld(fixed_cell, net, kinematics=kin) as w:
+        w.set_built([0])
+        start = pb.getNumBodies(physicsClientId=w._cid)
+        got = {}
+        for e in list(range(1, 9)) + [1]:
+            w.attach(e, grasp)
+            got[e] = [w.is_free(q) for q in Q]
+            w.detach()
+            assert len(w._moving) <= MOVING_KEPT
+            assert pb.getNumBodies(physicsClientId=w._cid) <= start + MOVING_KEPT
+        assert w.element_free(5, built=[0])
+        assert len(w._moving) <= MOVING_KEPT
+    for e in (1, 4, 8):
+        with CollisionWorld(fixed_cell, net, kinematics=kin) as fresh:
+            fresh.set_built([0])
+            fresh.attach(e, grasp)
+            assert got[e] == [fresh.is_free(q) for q in Q]
+    assert 5 < sum(got[8]) < 35

@@ -73,6 +73,8 @@ DEFAULT_RESOLUTION = 0.01  # m of TCP (and held-bar end) travel between checked 
 DEFAULT_ANGLE_STEP = math.radians(1.0)  # rad per joint between checked configurations
 FAR = 1.0e4
 STEPS_KEPT = 50_000  # segment_steps results kept (then forgotten all at once)
+MOVING_KEPT = 3  # dynamic bodies (held or probed elements) kept made; older ones are removed
+POSED_KEPT = 2  # bodies kept per posed element (growths), the one standing included
 FEW_SAMPLES = 8  # a segment's first samples set the held bar from PyBullet's flange frame, the rest from batched FK
 GROW_STEP = 5e-5  # m: a posed built bar's growth is rounded up to a multiple of this (few shapes per bar)
 
@@ -350,9 +352,12 @@ class CollisionWorld:
 
     def _moving_body(self, element: int) -> int:
         """The dynamic body of an element (held or probed), made on first use, parked far away."""
-        b = self._moving.get(element)
-        if b is None:
+        b = self._moving.pop(element, None)
+        if b is not None:
+            self._moving[element] = b  # most recently used last
+        else:
             self._require(element)
+            self._forget_moving()
             b = pb.createMultiBody(baseMass=1.0, baseCollisionShapeIndex=self._bar_shape[element],
                                    basePosition=[FAR, FAR, FAR], physicsClientId=self._cid)
             pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=self._cid)
@@ -362,6 +367,24 @@ class CollisionWorld:
             self._moving_bodies.add(b)
             self._body_element[b] = element
         return b
+
+    def _forget_moving(self) -> None:
+        """Remove the least recently used moving bodies but the held one, keeping ``MOVING_KEPT`` - 1:
+        every body costs each collision query its bounding-box update, parked or not."""
+        for e in list(self._moving):
+            if len(self._moving) < MOVING_KEPT:
+                break
+            if e == self._held:
+                continue
+            self._remove_body(self._moving.pop(e))
+
+    def _remove_body(self, b: int) -> None:
+        """Take a dynamic or posed body out of the world and forget it (PyBullet reuses its id)."""
+        pb.removeBody(b, physicsClientId=self._cid)
+        self._moving_bodies.discard(b)
+        for memo in (self._body_element, self._aabb, self._slack, self._chord):
+            memo.pop(b, None)
+        self._names.pop((b, -1), None)
 
     def _require(self, element: int) -> None:
         if self.network is None:
@@ -436,8 +459,15 @@ class CollisionWorld:
         """The body of ``element`` grown by ``p.grow`` (made on first use), moved onto ``p``'s chord."""
         c = self._cid
         k = max(0, int(math.ceil(float(p.grow) / GROW_STEP - 1e-9)))
-        b = self._posed.get((element, k))
-        if b is None:
+        b = self._posed.pop((element, k), None)
+        if b is not None:
+            self._posed[(element, k)] = b  # most recently used last
+        else:
+            # an element's other growths, idle (not standing), beyond the most recent: removed
+            mine = [key for key in self._posed if key[0] == element
+                    and self._posed[key] not in self._active.get(element, ())]
+            for key in mine[:max(0, len(mine) - (POSED_KEPT - 1))]:
+                self._remove_body(self._posed.pop(key))
             bar = self.network.bar(element)
             g = k * GROW_STEP + self.inflate
             sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + g, height=bar.axis.length + 2 * g,
