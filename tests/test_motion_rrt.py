@@ -147,3 +147,55 @@ def test_a_slow_checker_gets_the_same_effort_as_a_fast_one():
         runs.append((path, stats["iterations"], world.states))
     assert runs[0][0] is None and runs[1][0] is None  # the goal is enclosed: the whole budget is spent
     assert runs[0][1:] == runs[1][1:]
+
+
+class SampledWorld(BoxWorld):
+    """Segments checked as the collision layer does: samples every 0.01 rad, ends included; every
+    configuration checked is recorded."""
+
+    def __init__(self, boxes):
+        super().__init__(boxes)
+        self.seen: list[bytes] = []
+
+    def is_valid(self, q) -> bool:
+        self.seen.append(np.asarray(q, float).tobytes())
+        return super().is_valid(q)
+
+    def _samples(self, a, b, ends: bool) -> bool:
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        n = max(1, int(np.ceil(np.abs(b - a).max() / 0.01)))
+        ks = range(n + 1) if ends else range(1, n)
+        return all(self.is_valid(a + (b - a) * (k / n)) for k in ks)
+
+    def segment_valid(self, a, b) -> bool:
+        return self._samples(a, b, True)
+
+    def interior(self, a, b) -> bool:
+        return self._samples(a, b, False)
+
+
+@pytest.mark.parametrize("via", [False, True])
+def test_segment_interior_checks_each_configuration_once_and_keeps_the_path(via) -> None:
+    """With ``segment_interior`` the ends of a segment that ``is_valid`` has passed (start, goal, via
+    configurations, tree nodes) are not checked again: the same path as checking every segment whole,
+    bit for bit, with fewer checks (the wall makes RRT-Connect work; with via, a via path that fails
+    then one that passes), and the path passes a dense re-check."""
+    boxes = [((0.4, -0.1, -1.0), (0.6, 0.8, 1.0))]
+    qs, qg = np.array([0.1, 0.3, 0.0]), np.array([0.9, 0.3, 0.0])
+    lo, hi = [-1.0] * 3, [1.0] * 3
+    mids = [[[0.5, 0.5, 0.0]], [[0.3, 0.95, 0.0], [0.7, 0.95, 0.0]]] if via else []
+    paths, counts = [], []
+    for interior in (False, True):
+        w = SampledWorld(boxes)
+        st = {}
+        path = plan_joint_path(qs, qg, w.is_valid, w.segment_valid, lo, hi, budget=2.0, seed=4, via=mids, stats=st,
+                               segment_interior=w.interior if interior else None)
+        assert st["status"] == ("via" if via else "solved")
+        paths.append(path)
+        counts.append(len(w.seen))
+        if interior and via:
+            # a configuration checked twice only where the first via path failed before reaching it
+            assert len(w.seen) - len(set(w.seen)) <= 2
+    assert len(paths[0]) == len(paths[1]) and all(np.array_equal(a, b) for a, b in zip(*paths))
+    assert counts[1] < counts[0]
+    _assert_path_ok(paths[1], BoxWorld(boxes), qs, qg, lo, hi)

@@ -36,17 +36,32 @@ def _seed_ompl(seed: int) -> None:
 
 
 class _MotionValidator(ob.MotionValidator):
-    """OMPL motion validator delegating to ``segment_valid(q1, q2)`` (the collision layer's resolution)."""
+    """OMPL motion validator delegating to ``segment_valid(q1, q2)`` (the collision layer's resolution),
+    or, with ``interior``, to ``is_valid`` of each end not ``known`` valid and ``interior(q1, q2)``."""
 
-    def __init__(self, si: ob.SpaceInformation, segment_valid: SegmentFn, dim: int) -> None:
+    def __init__(self, si: ob.SpaceInformation, segment_valid: SegmentFn, dim: int,
+                 interior: Optional[SegmentFn] = None, is_valid: Optional[StateFn] = None,
+                 known: Optional[set] = None) -> None:
         super().__init__(si)
         self._segment_valid = segment_valid
+        self._interior = interior
+        self._is_valid = is_valid
+        self._known = known
         self._dim = dim
         self.calls = 0
 
     def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
-        return bool(self._segment_valid(_to_array(s1, self._dim), _to_array(s2, self._dim)))
+        a, b = _to_array(s1, self._dim), _to_array(s2, self._dim)
+        if self._interior is None:
+            return bool(self._segment_valid(a, b))
+        for q in (a, b):  # tree nodes are valid already; a new sample or an interpolated state may not be
+            key = q.tobytes()
+            if key not in self._known:
+                if not self._is_valid(q):
+                    return False
+                self._known.add(key)
+        return bool(self._interior(a, b))
 
 
 def _to_array(state, dim: int) -> np.ndarray:
@@ -72,6 +87,7 @@ def plan_joint_path(
     range_: Optional[float] = None,
     via: Sequence[Sequence[Sequence[float]]] = (),
     stats: Optional[dict] = None,
+    segment_interior: Optional[SegmentFn] = None,
 ) -> Optional[list[np.ndarray]]:
     """A collision-free joint path from ``q_start`` to ``q_goal`` by RRT-Connect, or ``None``.
 
@@ -86,6 +102,9 @@ def plan_joint_path(
     ``range_`` is RRT-Connect's extension step (joint-space distance); None: OMPL's default.
     ``via``: candidate intermediate configuration lists tried (in order, within the limits) after
     the direct segment and before RRT-Connect, e.g. lifting over a structure; status ``via``.
+    ``segment_interior(q1, q2)``: ``segment_valid`` without its two ends, for segments whose ends
+    ``is_valid`` has passed already (the start, the goal, via configurations, tree nodes): each
+    configuration is then checked once.
     ``stats`` (if given) receives ``status``, ``time``, ``states_checked``, ``motions_checked``.
     The returned path starts at ``q_start`` and ends at ``q_goal`` exactly.
     """
@@ -116,13 +135,14 @@ def plan_joint_path(
         return finish("start in collision", None)
     if not is_valid(qg):
         return finish("goal in collision", None)
-    if segment_valid(qs, qg):
+    between = segment_interior or segment_valid  # the ends of these segments are valid already
+    if between(qs, qg):
         return finish("direct", [qs.copy(), qg.copy()])
     for mids in via:
         pts = [qs] + [np.asarray(m, dtype=float) for m in mids] + [qg]
         if any(np.any(m < lo - tol) or np.any(m > hi + tol) for m in pts[1:-1]):
             continue
-        if all(is_valid(m) for m in pts[1:-1]) and all(segment_valid(a, b) for a, b in zip(pts[:-1], pts[1:])):
+        if all(is_valid(m) for m in pts[1:-1]) and all(between(a, b) for a, b in zip(pts[:-1], pts[1:])):
             return finish("via", [m.copy() for m in pts])
 
     _seed_ompl(seed)
@@ -134,13 +154,18 @@ def plan_joint_path(
     space.setBounds(bounds)
     si = ob.SpaceInformation(space)
     n_states = [0]
+    known = {qs.tobytes(), qg.tobytes()}  # configurations is_valid has passed
 
     def state_ok(state) -> bool:
         n_states[0] += 1
-        return bool(is_valid(_to_array(state, n)))
+        q = _to_array(state, n)
+        ok = bool(is_valid(q))
+        if ok and segment_interior is not None:
+            known.add(q.tobytes())
+        return ok
 
     si.setStateValidityChecker(state_ok)
-    mv = _MotionValidator(si, segment_valid, n)
+    mv = _MotionValidator(si, segment_valid, n, segment_interior, is_valid, known)
     si.setMotionValidator(mv)
     si.setup()
     start, goal = space.allocState(), space.allocState()

@@ -73,7 +73,11 @@ class TransitPlanner:
                 return None if path is None else [q.copy() for q in path]
         seed = self._query_seed(q_from, q_to, scene)
         via = self.via_candidates(q_from, q_to, leave, arrive)
-        path = plan_joint_path(q_from, q_to, check.is_free, check.segment_free, lo, hi, limit, seed, via=via, stats=st)
+        def interior(a, b) -> bool:
+            return check.segment_free(a, b, ends=False)
+
+        path = plan_joint_path(q_from, q_to, check.is_free, check.segment_free, lo, hi, limit, seed, via=via, stats=st,
+                               segment_interior=interior)
         if path is not None and not self._fine_free(path, check):
             # a graze between the planning samples: plan again with the fine spacing throughout
             res, ang = self.collision.resolution / FINE, self.collision.angle_step / FINE
@@ -81,7 +85,11 @@ class TransitPlanner:
             def seg_fine(a, b) -> bool:
                 return check.segment_free(a, b, res, ang)
 
-            path = plan_joint_path(q_from, q_to, check.is_free, seg_fine, lo, hi, limit, seed + 1, via=via, stats=st)
+            def interior_fine(a, b) -> bool:
+                return check.segment_free(a, b, res, ang, ends=False)
+
+            path = plan_joint_path(q_from, q_to, check.is_free, seg_fine, lo, hi, limit, seed + 1, via=via, stats=st,
+                                   segment_interior=interior_fine)
             st["status"] = f"{st.get('status', '')} (re-planned at the fine spacing)"
         self._results[key] = (path, st.get("status", ""), limit)
         self.stats.time_in["transfer" if held is not None else "transit"] += time.perf_counter() - t0
@@ -93,9 +101,10 @@ class TransitPlanner:
         return zlib.crc32(blob, self.seed & 0xFFFFFFFF)
 
     def _fine_free(self, path: Sequence[np.ndarray], check) -> bool:
-        """Every segment of ``path`` free at ``FINE``-times finer spacing."""
+        """Every segment of ``path`` free at ``FINE``-times finer spacing (its configurations were checked
+        in this scene as the path was planned)."""
         res, ang = self.collision.resolution / FINE, self.collision.angle_step / FINE
-        return all(check.segment_free(a, b, res, ang) for a, b in zip(path[:-1], path[1:]))
+        return all(check.segment_free(a, b, res, ang, ends=False) for a, b in zip(path[:-1], path[1:]))
 
     def joint_bounds(self, q_from: np.ndarray, q_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sampling bounds: the joint limits, with joints of more than one turn narrowed to +-pi around the query."""
@@ -166,9 +175,9 @@ class _ShownChecker(SceneChecker):
         return bool(self._world.is_free(q))
 
     def segment_free(self, qa: np.ndarray, qb: np.ndarray, resolution: Optional[float] = None,
-                     angle_step: Optional[float] = None, ignore=()) -> bool:
+                     angle_step: Optional[float] = None, ignore=(), ends: bool = True) -> bool:
         svc = self.service
         svc.stats.collision_checks += 1
         return bool(self._world.segment_free(qa, qb, ignore_elements=tuple(ignore),
                                              resolution=resolution or svc.resolution,
-                                             angle_step=angle_step or svc.angle_step))
+                                             angle_step=angle_step or svc.angle_step, include_ends=ends))
