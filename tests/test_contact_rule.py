@@ -158,7 +158,7 @@ def test_extrusion_retreat_whose_heater_sweeps_the_printed_element_is_rejected()
     """Printing along +y with the hot-end leant 60 deg back over the printed element: at the end node the
     heater block sits in the element just printed and leaves it within the first centimetre of the
     retreat. The old rule ignored the element there (first configuration and segment); now only the
-    nozzle tip may touch it, so the retreat is refused, naming the tool and the element."""
+    nozzle tip may touch it, so the retreat is refused, the tool against the element among its collisions."""
     cell = load_cell("abb_irb120_3_58/extruder")
     net = _extrusion_line()
     with MotionPlanner(cell, net, PlanRequest(process="extrusion")) as mp:
@@ -176,7 +176,9 @@ def test_extrusion_retreat_whose_heater_sweeps_the_printed_element_is_rejected()
         assert ph.contact == "nozzle"
         retreat = Motion("extrude", "retreat", confs, extra_obstacles=(0,), contact=Contact(ph.contact, 0))
         why = mp.check_motion(retreat, 0, None, set())
-        assert why.startswith("tool vs element 0") and "configuration 0/" in why, why
+        # the tool meets the floor there too: that pair fails whatever is built and is named first
+        assert why.startswith("tool vs ") and "configuration 0/" in why, why
+        assert ("tool", "element 0") in mp.collision.world.collisions(confs[0])
         # the heater leaves the element within the first segment: the rest of the retreat is clear, which is
         # all the old rule looked at
         rest = Motion("extrude", "retreat", confs[1:], extra_obstacles=(0,), contact=Contact(ph.contact, 0))

@@ -563,17 +563,40 @@ class CollisionWorld:
         return self._contact
 
     def _element_pieces(self, element: int, start: np.ndarray) -> list[tuple[int, float, float]]:
-        """Static pieces (<= ``PIECE_LENGTH`` long) of an element, numbered from the end nearest ``start``."""
-        key = element if float(np.linalg.norm(np.asarray(self.network.bar(element).axis.start) - start)) <= \
-            float(np.linalg.norm(np.asarray(self.network.bar(element).axis.end) - start)) else -1 - element
+        """Static pieces (<= ``PIECE_LENGTH`` long) of an element, numbered from the end nearest ``start``.
+
+        Both directions share one set of bodies (the pieces of a print from either end are the same
+        cylinders), so candidates that alternate the direction of one element do not re-create them.
+        """
+        bar = self.network.bar(element)
+        s, e = np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float)
+        forward = float(np.linalg.norm(s - start)) <= float(np.linalg.norm(e - start))
+        key = element if forward else -1 - element
         got = self._pieces.get(key)
         if got is not None:
             return got
+        twin = self._pieces.get(-1 - key)  # the other direction's numbering of the same bodies
+        if twin is None:
+            twin = self._make_pieces(element)  # from the start of the axis
+            if forward:
+                return twin
+        L = float(np.linalg.norm(e - s))
+        n = len(twin)
+        out = [(twin[n - 1 - i][0], L * i / n, L * (i + 1) / n) for i in range(n)]
+        self._pieces[key] = out
+        return out
+
+    def _make_pieces(self, element: int) -> list[tuple[int, float, float]]:
+        """Create an element's pieces, numbered from its axis start (``_pieces[element]``)."""
         # one element's pieces at a time: every body in the world costs each collision query its
         # bounding-box update, so the pieces of the element printed before are removed
         self._show_pieces(None, 0.0)
+        removed: set[int] = set()
         for old in self._pieces.values():
             for body, _, _ in old:
+                if body in removed:
+                    continue
+                removed.add(body)
                 pb.removeBody(body, physicsClientId=self._cid)
                 self._names.pop((body, -1), None)
                 self._body_element.pop(body, None)
@@ -581,8 +604,6 @@ class CollisionWorld:
         self._pieces.clear()
         bar = self.network.bar(element)
         p0, p1 = (np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float))
-        if key < 0:
-            p0, p1 = p1, p0
         L = float(np.linalg.norm(p1 - p0))
         n = max(1, int(math.ceil(L / PIECE_LENGTH)))
         k = self.inflate
@@ -599,7 +620,7 @@ class CollisionWorld:
             self._names[(body, -1)] = f"element {element}"
             self._body_element[body] = element
             out.append((body, a, b))
-        self._pieces[key] = out
+        self._pieces[element] = out
         return out
 
     def _show_pieces(self, pieces: Optional[list], upto: float) -> None:
@@ -695,8 +716,12 @@ class CollisionWorld:
     def _is_static(self, body: int) -> bool:
         return body != self.robot and body not in self._moving_bodies
 
-    def _contacts(self, ignore: Sequence[int], first_only: bool) -> list[tuple[str, str]]:
-        """Pairs that break the rule (planner's mode: inflated statics, so d < 0 means closer than clearance)."""
+    def _contacts(self, ignore: Sequence[int], first_only: bool, fixed: Optional[list] = None
+                  ) -> list[tuple[str, str]]:
+        """Pairs that break the rule (planner's mode: inflated statics, so d < 0 means closer than clearance).
+
+        ``fixed``: a list that gets, per pair returned, whether neither part is an element (see ``violations``).
+        """
         c = self._cid
         pb.performCollisionDetection(physicsClientId=c)
         out: list[tuple[str, str]] = []
@@ -747,6 +772,8 @@ class CollisionWorld:
             if not static and d >= need:
                 continue
             out.append((self._name(a, cp[3]), self._name(b, cp[4])))
+            if fixed is not None:
+                fixed.append(a not in element_of and b not in element_of)
             if first_only:
                 break
         return out
@@ -852,6 +879,21 @@ class CollisionWorld:
             return sorted({(p.a, p.b) for p in self.distances(q, ignore_elements) if p.violates})
         self._set_q(q)
         return sorted(set(tuple(p) for p in self._contacts(tuple(ignore_elements), False)))
+
+    def violations(self, q: Sequence[float], ignore_elements: Sequence[int] = ()) -> list[tuple[str, str, bool]]:
+        """``collisions`` with, per pair, whether it breaks the rule in every partial structure: neither
+        part is an element (built, printed or held), so it is robot self-collision or the robot against
+        an obstacle or the floor, which depends only on ``q`` and the contact kind set (planner's mode;
+        the exact mode says False throughout)."""
+        if self.exact:
+            return [(a, b, False) for a, b in self.collisions(q, ignore_elements)]
+        self._set_q(q)
+        flags: list[bool] = []
+        pairs = self._contacts(tuple(ignore_elements), False, flags)
+        out: dict[tuple[str, str], bool] = {}
+        for p, f in zip(pairs, flags):
+            out[tuple(p)] = out.get(tuple(p), False) or f
+        return sorted((a, b, f) for (a, b), f in out.items())
 
     def near_built(self, q: Sequence[float], distance: float, elements: Optional[Iterable[int]] = None) -> set[int]:
         """Built elements (of ``elements``, default all) whose standing bodies come within ``distance`` (m,

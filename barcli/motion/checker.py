@@ -16,6 +16,7 @@ from .motions import Motion
 from .scene import Held, Scene
 from .stats import MotionStats
 
+FIXED_KEPT = 200_000  # configurations remembered as colliding in every scene (then forgotten all at once)
 FINE = 4  # accepted Cartesian motions and connections are re-checked this many times finer
 
 
@@ -37,6 +38,9 @@ class CollisionService:
         self.angle_step = angle_step
         self.poses = poses
         self._shown: Optional[Scene] = None  # the scene the world holds now
+        # (configuration bytes, contact kind) -> why it breaks the rule in every scene of that kind:
+        # robot self-collision or the robot against an obstacle or the floor (``world.violations``)
+        self._fixed: dict[tuple[bytes, str], str] = {}
 
     @property
     def deformed(self) -> bool:
@@ -131,25 +135,59 @@ class SceneChecker:
         self.scene = scene
 
     def reason(self, q: np.ndarray, ignore: Sequence[int] = ()) -> str:
-        """Why configuration ``q`` is not free (outside the joint limits or colliding), "" if it is."""
+        """Why configuration ``q`` is not free (outside the joint limits or colliding), "" if it is.
+
+        A pair that collides whatever is built (no element in it: robot self-collision, an obstacle,
+        the floor) is named first, and remembered: asked again in any scene of the same contact kind,
+        ``q`` gets the same answer without a collision query.
+        """
         svc = self.service
         svc.stats.collision_checks += 1
         if not svc.kin.within_limits(q):
             return "outside joint limits"
+        key = (np.asarray(q, dtype=float).tobytes(), self.scene.contact.kind)
+        why = svc._fixed.get(key)
+        if why is not None:
+            svc.stats.fixed_hits += 1
+            return why
         svc.show(self.scene)
         if svc.world.is_free(q, ignore_elements=tuple(ignore)):
             return ""
-        pairs = svc.world.collisions(q)
-        pairs = [p for p in pairs if not any(_is_element(x, i) for i in ignore for x in p)]
+        pairs = svc.world.violations(q)
+        fixed = [(a, b) for a, b, f in pairs if f]
+        if fixed:
+            why = "{} vs {}".format(*fixed[0])
+            if len(svc._fixed) >= FIXED_KEPT:
+                svc._fixed.clear()
+            svc._fixed[key] = why
+            return why
+        pairs = [(a, b) for a, b, _ in pairs if not any(_is_element(x, i) for i in ignore for x in (a, b))]
         if not pairs:
             return "collision"
         a, b = pairs[0]
         return f"{a} vs {b}"
 
+    def fixed(self, q: np.ndarray, ask: bool = True) -> str:
+        """Why ``q`` breaks the rule whatever is built (outside the joint limits, robot self-collision,
+        an obstacle, the floor: in every scene of this contact kind), "" if it does not or (``ask``
+        False) is not known to; ``ask``: check it in this scene when not known."""
+        svc = self.service
+        if not svc.kin.within_limits(q):
+            return "outside joint limits"
+        key = (np.asarray(q, dtype=float).tobytes(), self.scene.contact.kind)
+        why = svc._fixed.get(key)
+        if why is None and ask:
+            self.reason(q)
+            why = svc._fixed.get(key)
+        return why or ""
+
     def is_free(self, q: np.ndarray) -> bool:
         """Is ``q`` collision-free (joint limits not checked: the sampler keeps within them)?"""
         svc = self.service
         svc.stats.collision_checks += 1
+        if (np.asarray(q, dtype=float).tobytes(), self.scene.contact.kind) in svc._fixed:
+            svc.stats.fixed_hits += 1
+            return False
         svc.show(self.scene)
         return bool(svc.world.is_free(q))
 

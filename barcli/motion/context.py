@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Mapping, Optional
 
 import numpy as np
@@ -31,6 +31,9 @@ class ProcessContext:
     linear_step: float = LINEAR_STEP
     angular_step: float = ANGULAR_STEP
     placement: Optional[Callable[..., np.ndarray]] = None
+    # what a candidate generator keeps across queries (by a key of its own), e.g. the candidates that
+    # fail whatever is built; it must not change which candidates are feasible
+    memo: dict = field(default_factory=dict, compare=False, repr=False)
 
     def placed(self, element: int, built, start_node: Optional[int] = None) -> np.ndarray:
         """4x4 rigid motion from the element's design pose to where it is placed onto ``built`` (identity,

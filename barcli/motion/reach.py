@@ -27,6 +27,7 @@ class ReachService:
         self.max_joint_step = max_joint_step
         self._ik: dict[bytes, list[np.ndarray]] = {}
         self._paths: dict[tuple, tuple] = {}
+        self._ordered: dict[bytes, list[np.ndarray]] = {}
 
     def solutions(self, T_tcp: np.ndarray) -> list[np.ndarray]:
         """Every IK solution of a TCP pose (track sampled), cached by pose."""
@@ -38,24 +39,37 @@ class ReachService:
             self._ik[key] = sols
         return sols
 
+    def ordered_solutions(self, T_tcp: np.ndarray) -> list[np.ndarray]:
+        """The IK solutions of a TCP pose in the order ``free_solutions`` tries them: nearest home first
+        (time-weighted), one per wrist class (+-2 pi twins collide alike); cached by pose."""
+        key = np.round(np.asarray(T_tcp)[:3], 9).tobytes()
+        got = self._ordered.get(key)
+        if got is None:
+            sols = self.solutions(T_tcp)
+            w = 1.0 / np.asarray(self.kin.max_velocity, dtype=float)
+            cost = [float(np.sum(((q - self.home) * w) ** 2)) for q in sols]  # time-weighted L2: no ties
+            order = sorted(range(len(sols)), key=lambda i: (round(cost[i], 12), i))
+            seen: set = set()
+            got = []
+            for i in order:
+                twin = tuple(np.round(np.remainder(sols[i] + np.pi, 2 * np.pi), 6))
+                if twin not in seen:
+                    seen.add(twin)
+                    got.append(sols[i])
+            self._ordered[key] = got
+        return got
+
     def free_solutions(self, T_tcp: np.ndarray, check: SceneChecker, ignore: Sequence[int], limit: int,
                        what: str) -> tuple[list[np.ndarray], str]:
         """Up to ``limit`` collision-free IK solutions of a TCP pose, nearest home first, one per wrist class."""
-        sols = self.solutions(T_tcp)
+        sols = self.ordered_solutions(T_tcp)
         if not sols:
             return [], f"unreachable: no IK solution for the {what}"
-        w = 1.0 / np.asarray(self.kin.max_velocity, dtype=float)
-        cost = [float(np.sum(((q - self.home) * w) ** 2)) for q in sols]  # time-weighted L2: no ties
-        order = sorted(range(len(sols)), key=lambda i: (round(cost[i], 12), i))
-        seen: set = set()
         free: list[np.ndarray] = []
         reasons: Counter = Counter()
-        for i in order:
-            q = sols[i]
-            key = tuple(np.round(np.remainder(q + np.pi, 2 * np.pi), 6))  # +-2 pi twins collide alike
-            if key in seen:
-                continue
-            seen.add(key)
+        tried = 0
+        for q in sols:
+            tried += 1
             why = check.reason(q, ignore)
             if why:
                 reasons[why] += 1
@@ -65,7 +79,7 @@ class ReachService:
                 break
         if not free:
             top = ", ".join(w for w, _ in reasons.most_common(2))
-            return [], f"{what} in collision ({len(seen)} IK solutions): {top}"
+            return [], f"{what} in collision ({tried} IK solutions): {top}"
         return free, ""
 
     def near(self, T_tcp: np.ndarray, q_ref: np.ndarray) -> Optional[np.ndarray]:

@@ -18,11 +18,12 @@ class MotionStats:
     element_queries: int = 0
     cache_hits: int = 0
     cache_rechecks: int = 0
+    fixed_hits: int = 0  # configurations found colliding whatever is built without a query (remembered)
     time_in: Counter = field(default_factory=Counter)
 
     def as_dict(self) -> dict:
         out = {k: getattr(self, k) for k in ("ik_calls", "motion_queries", "collision_checks", "element_queries",
-                                              "cache_hits", "cache_rechecks")}
+                                              "cache_hits", "cache_rechecks", "fixed_hits")}
         out["time_in"] = {k: round(v, 6) for k, v in sorted(self.time_in.items())}
         return out
 
