@@ -498,3 +498,27 @@ def test_world_keeps_few_moving_bodies_and_the_same_verdicts(fixed_cell) -> None
             fresh.attach(e, grasp)
             assert got[e] == [fresh.is_free(q) for q in Q]
     assert 5 < sum(got[8]) < 35
+
+
+def test_design_pose_bodies_are_made_when_first_built(fixed_cell) -> None:
+    """A bar's design-pose body exists only once a partial structure stands it there (every body costs
+    each query its bounding box even while switched off); made then, it stands where the bar is: its
+    bounding box is the analytic one of the inflated cylinder on the bar's axis."""
+    from barcli.collision.bullet import pb
+
+    net = network([((1.0, -0.3, 0.8), (1.0, 0.3, 0.8), 0.02), ((1.2, 0.0, 0.5), (1.2, 0.0, 1.1), 0.015),
+                   ((0.9, 0.2, 0.6), (1.3, -0.2, 0.6), 0.01)])
+    with CollisionWorld(fixed_cell, net) as w:
+        n0 = pb.getNumBodies(physicsClientId=w._cid)
+        w.set_built([1])
+        assert pb.getNumBodies(physicsClientId=w._cid) == n0 + 1
+        w.set_built([0, 1])
+        w.set_built([1])
+        assert pb.getNumBodies(physicsClientId=w._cid) == n0 + 2  # made once, switched off after
+        k = w.inflate
+        lo, hi = pb.getAABB(w._static[1], -1, physicsClientId=w._cid)
+        r, half = 0.015 + k, 0.3 + k  # bar 1 runs along z from 0.5 to 1.1 m
+        assert np.allclose(lo, (1.2 - r, -r, 0.8 - half), atol=2e-3) and np.allclose(hi, (1.2 + r, r, 0.8 + half),
+                                                                                      atol=2e-3)
+        with pytest.raises(Exception):
+            w.set_built([7])

@@ -33,6 +33,7 @@ the displaced chord and allows the displacement of the contact point on top of t
 
 from __future__ import annotations
 
+import bisect
 import math
 import tempfile
 from dataclasses import dataclass
@@ -100,6 +101,19 @@ def _shape_xml(col: ET.Element, shape) -> None:
         ET.SubElement(g, "mesh", filename=str(Path(shape.path).resolve()), scale=f"{s} {s} {s}")
 
 
+class _DesignBodies(dict):
+    """element -> its design-pose body, made when first asked for (``CollisionWorld._design_body``)."""
+
+    def __init__(self, world: "CollisionWorld") -> None:
+        super().__init__()
+        self._world = world
+
+    def __missing__(self, element: int) -> int:
+        self._world._require(element)
+        b = self[element] = self._world._design_body(element)
+        return b
+
+
 class CollisionWorld:
     """Collision queries for one cell (and optionally one bar network); a context manager.
 
@@ -126,6 +140,8 @@ class CollisionWorld:
         self._scene_token = 0  # changes whenever the held bar or the contact kind changes
         self._pieces: dict[int, list[tuple[int, float, float]]] = {}  # element -> (body, from, to) along its axis
         self._pieces_on: set[int] = set()
+        self._pieces_shown: tuple = (None, -1)  # the pieces list shown and how many of it stand
+        self._printing: dict[tuple, tuple] = {}  # (element, print start) -> its axis start, direction, pieces, ends
         self._mesh_static: list[int] = []
         self._body_element: dict[int, int] = {}
         self._grounded: set[int] = set()
@@ -144,7 +160,9 @@ class CollisionWorld:
         self._held_ends: list[np.ndarray] = []
         self._moving: dict[int, int] = {}  # element -> dynamic body (held or probed)
         self._moving_bodies: set[int] = set()
-        self._static: dict[int, int] = {}  # element -> static body (built, at its design pose)
+        # element -> static body (built, at its design pose), made on first use: a body costs every
+        # query its bounding-box update even while switched off, and deformed scenes never use these
+        self._static: dict[int, int] = _DesignBodies(self)
         self._posed: dict[tuple[int, int], int] = {}  # (element, growth in GROW_STEPs) -> static body
         self._active: dict[int, tuple[int, ...]] = {}  # built element -> the bodies standing for it now
         self._slack: dict[int, Mapping[int, float]] = {}  # posed body -> joint index -> extra depth (m)
@@ -333,22 +351,27 @@ class CollisionWorld:
         for j_k, j in enumerate(net.joints):
             self._joint_index[id(j)] = j_k
             self._pair_joints.setdefault(tuple(sorted(j.bars)), []).append(j_k)
-        k = self.inflate
         for bar in net.bars:
             T = bar_frame(bar.axis.start, bar.axis.end)
             self._bar_T[bar.id] = T
             self._bar_shape[bar.id] = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius,
                                                               height=bar.axis.length, physicsClientId=c)
-            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + k, height=bar.axis.length + 2 * k,
-                                          physicsClientId=c) if k > 0 else self._bar_shape[bar.id]
-            pos, orn = pose(T @ _BAR_TO_CYL)
-            b = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=pos, baseOrientation=orn,
-                                   physicsClientId=c)
-            pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)  # not built yet
-            self._static[bar.id] = b
-            self._names[(b, -1)] = f"element {bar.id}"
-        self._body_element.update({b: e for e, b in self._static.items()})
         self._grounded = set(net.grounded_bar_ids())
+
+    def _design_body(self, element: int) -> int:
+        """The static body of an element at its design pose (inflated like every built bar), switched off."""
+        c = self._cid
+        bar = self.network.bar(element)
+        k = self.inflate
+        sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + k, height=bar.axis.length + 2 * k,
+                                      physicsClientId=c) if k > 0 else self._bar_shape[element]
+        pos, orn = pose(self._bar_T[element] @ _BAR_TO_CYL)
+        b = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=pos, baseOrientation=orn,
+                               physicsClientId=c)
+        pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)  # not built yet
+        self._names[(b, -1)] = f"element {element}"
+        self._body_element[b] = element
+        return b
 
     def _moving_body(self, element: int) -> int:
         """The dynamic body of an element (held or probed), made on first use, parked far away."""
@@ -389,7 +412,7 @@ class CollisionWorld:
     def _require(self, element: int) -> None:
         if self.network is None:
             raise KinematicsError("this CollisionWorld has no bar network; pass network= to use elements")
-        if element not in self._static:
+        if element not in self._bar_T:
             raise KinematicsError(f"element {element} is not in the network")
 
     # -- context manager --------------------------------------------------------------------------
@@ -602,6 +625,7 @@ class CollisionWorld:
                 self._body_element.pop(body, None)
                 self._aabb.pop(body, None)
         self._pieces.clear()
+        self._printing.clear()
         bar = self.network.bar(element)
         p0, p1 = (np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float))
         L = float(np.linalg.norm(p1 - p0))
@@ -625,6 +649,7 @@ class CollisionWorld:
 
     def _show_pieces(self, pieces: Optional[list], upto: float) -> None:
         """Switch on the pieces that end before ``upto`` (m along the print), every other piece off."""
+        self._pieces_shown = (None, -1)
         want = {b for b, _, e in pieces if e <= upto + 1e-9} if pieces else set()
         c = self._cid
         for b in self._pieces_on - want:
@@ -638,14 +663,25 @@ class CollisionWorld:
         ct = self._contact
         if ct.printing_from is None:
             return
-        start = np.asarray(ct.printing_from, dtype=float)
-        bar = self.network.bar(ct.element)
-        p0, p1 = np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float)
-        if np.linalg.norm(p1 - start) < np.linalg.norm(p0 - start):
-            p0, p1 = p1, p0
-        u = (p1 - p0) / np.linalg.norm(p1 - p0)
+        key = (ct.element, ct.printing_from)
+        got = self._printing.get(key)
+        if got is None:  # once per print (until the pieces are made for another element)
+            start = np.asarray(ct.printing_from, dtype=float)
+            bar = self.network.bar(ct.element)
+            p0, p1 = np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float)
+            if np.linalg.norm(p1 - start) < np.linalg.norm(p0 - start):
+                p0, p1 = p1, p0
+            u = (p1 - p0) / np.linalg.norm(p1 - p0)
+            pieces = self._element_pieces(ct.element, start)
+            got = self._printing[key] = (p0, u, pieces, [e for _, _, e in pieces])
+        p0, u, pieces, ends = got
         upto = float((self._tcp_pose()[:3, 3] - p0) @ u)
-        self._show_pieces(self._element_pieces(ct.element, start), upto)
+        # the pieces ending before upto: a prefix of the print's (their ends increase along it)
+        n_on = bisect.bisect_right(ends, upto + 1e-9)
+        if n_on == self._pieces_shown[1] and pieces is self._pieces_shown[0]:
+            return
+        self._show_pieces(pieces, upto)
+        self._pieces_shown = (pieces, n_on)
 
     def _tcp_pose(self) -> np.ndarray:
         """TCP pose (4x4, world) of the configuration set last, by our own FK in double precision."""
