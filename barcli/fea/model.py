@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Iterable, Literal, Optional
+from typing import TYPE_CHECKING, Iterable, Literal, Optional, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -94,6 +94,7 @@ class StructuralModel:
     _chains: Optional[list] = field(default=None, init=False, repr=False)
     _chain_nodes: Optional[object] = field(default=None, init=False, repr=False)
     _deformed: OrderedDict = field(default_factory=OrderedDict, init=False, repr=False)
+    _additions: Optional[object] = field(default=None, init=False, repr=False)
 
     # -- construction ------------------------------------------------------------------
     @classmethod
@@ -513,6 +514,21 @@ class StructuralModel:
         if res.feasible and res.displacements is None:     # empty structure: nothing is displaced
             return DeformedStructure(model=self, result=res, bars={})
         return deformed_structure(self, res, ids)
+
+    def additions(self, built: Iterable[int], candidates: Sequence[int]) -> dict[int, Optional[float]]:
+        """Bar id -> estimated max nodal translation (m) of ``built`` plus that one bar, for every
+        candidate from one factorisation of ``built`` (:mod:`barcli.fea.incremental`); None where the
+        estimate does not decide (floating parts, a mechanism or nearly one: ``analyze`` does).
+        Estimates differ from ``analyze`` by up to ~1e-10 relative on well-conditioned frames."""
+        if self._additions is None:
+            from .incremental import Additions
+
+            self._additions = Additions(self)
+        t0 = time.perf_counter()
+        try:
+            return self._additions.max_displacements(built, candidates)
+        finally:
+            self.stats.time += time.perf_counter() - t0
 
     def max_displacement(self, elements: Iterable[int]) -> float:
         """Max nodal translation (m) of a partial structure, inf if infeasible; cached per set of bars."""

@@ -130,7 +130,7 @@ class SuperLUSolver(_Base):
         return u
 
     def resolve(self, f: np.ndarray) -> np.ndarray:
-        """Solve again with the last factorisation (for iterative refinement)."""
+        """Solve again with the last factorisation (iterative refinement; ``f`` (n, k): k right-hand sides)."""
         x = self._lu.solve(np.asarray(f, dtype=float)[self.order])
         out = np.empty_like(x)
         out[self.order] = x
@@ -173,8 +173,13 @@ class CholmodSolver(_Base):
         return self.resolve(f)
 
     def resolve(self, f: np.ndarray) -> np.ndarray:
-        """Solve again with the last factorisation (for iterative refinement)."""
-        b = self._matrix(np.ascontiguousarray(f, dtype=float))
+        """Solve again with the last factorisation (iterative refinement; ``f`` (n, k): k right-hand sides)."""
+        f = np.asarray(f, dtype=float)
+        if f.ndim == 2:
+            b = self._matrix(np.asfortranarray(f))
+            self._cholmod.solve(self.F, b)
+            return np.array(b)
+        b = self._matrix(np.ascontiguousarray(f))
         self._cholmod.solve(self.F, b)
         return np.frombuffer(b, dtype=float).copy()
 

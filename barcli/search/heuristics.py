@@ -8,7 +8,10 @@ it is removed from (``state - {candidate}`` stays built), so it may depend on th
   (built last), h(e) = -z of the element's axis midpoint.
 - ``stiffplan``: a stiffness-only construction sequence S is precomputed by a greedy forward
   search (each step adds the connected element that keeps the partial structure stiffest);
-  h(e) = -index of e in S, so S's last elements are removed first.
+  h(e) = -index of e in S, so S's last elements are removed first. Where the structural model
+  can estimate every addition of a step from one factorisation (``StructuralModel.additions``),
+  only the candidates within a relative window of the best estimate are solved in full, which
+  decide the step by the same bits as solving every candidate in full does.
 - ``dijkstra``: state-dependent, after the online Dijkstra priority of Garrett, Huang, Lozano-Perez &
   Mueller, *Scalable and probabilistically complete planning for robotic spatial extrusion* (RSS
   2020): h(e, P) = -(graph distance of e from the ground through the partial structure P), the
@@ -21,7 +24,7 @@ it is removed from (``state - {candidate}`` stays built), so it may depend on th
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Iterable, Optional
+from typing import Callable, Iterable, Optional, Sequence
 
 import numpy as np
 
@@ -30,6 +33,13 @@ from ..model.names import HEURISTIC_NAMES
 
 # check(P) -> (feasible, max_displacement_m)
 StructureCheck = Callable[[frozenset], tuple[bool, float]]
+# additions(P, candidates) -> {e: estimated max displacement (m) of P + e, None: undecided}, or None
+AdditionsEstimate = Callable[[frozenset, Sequence[int]], Optional[dict[int, Optional[float]]]]
+#: candidates whose estimate is within this relative window of the best full result are solved in full
+WINDOW = 1e-9
+#: ... and the window is at least this many times the largest relative difference of an estimate from
+#: its full solve seen so far in the sequence (1e-13 on extrusion frames, up to 1e-6 on the arches)
+WINDOW_SAFETY = 100.0
 #: h(candidate, state): lower is removed first (built later)
 Heuristic = Callable[[int, frozenset], float]
 
@@ -37,13 +47,15 @@ Heuristic = Callable[[int, frozenset], float]
 @dataclass(frozen=True)
 class HeuristicContext:
     """What a heuristic factory may use: the design, a stiffness check of partial structures, the
-    request's seed, the elements to plan, and a progress callback ``(k, n)`` for long set-ups."""
+    request's seed, the elements to plan, a progress callback ``(k, n)`` for long set-ups, and
+    estimates of one-element additions to a partial structure (``StructureChecker.additions``)."""
 
     network: BarNetwork
     stiffness: StructureCheck
     seed: int = 0
     elements: Optional[frozenset] = None
     progress: Optional[Callable[[int, int], None]] = None
+    additions: Optional[AdditionsEstimate] = None
 
 
 HeuristicFactory = Callable[[HeuristicContext], Heuristic]
@@ -132,11 +144,14 @@ def random_heuristic(network: BarNetwork, seed: int) -> dict[int, float]:
 
 
 def stiffness_sequence(network: BarNetwork, check: StructureCheck, elements: Optional[Iterable[int]] = None,
-                       progress: Optional[Callable[[int, int], None]] = None) -> list[int]:
+                       progress: Optional[Callable[[int, int], None]] = None,
+                       additions: Optional[AdditionsEstimate] = None) -> list[int]:
     """Greedy forward stiffness-only sequence: at each step add the element, joined to what is built
     (or grounded), whose addition gives the smallest max deformation; infeasible additions last.
 
-    Ties break on lower midpoint height, then on id, so the result is deterministic.
+    Ties break on lower midpoint height, then on id, so the result is deterministic. With
+    ``additions`` the step's candidates are estimated at once and only those that may be the best
+    are checked (``check``): the same sequence as checking every candidate, far fewer checks.
     """
     todo = set(network.bar_ids if elements is None else elements)
     neighbours = network.neighbours()
@@ -145,15 +160,20 @@ def stiffness_sequence(network: BarNetwork, check: StructureCheck, elements: Opt
     built: set[int] = set()
     seq: list[int] = []
     total = len(todo)
+    seen = 0.0       # largest relative difference of an estimate from its check so far
+
+    def key_of(e: int) -> tuple:
+        ok, disp = check(frozenset(built | {e}))
+        return (0 if ok else 1, disp if np.isfinite(disp) else np.inf, zmid[e], e)
+
     while todo:
-        frontier = [e for e in todo if e in grounded or neighbours[e] & built] or list(todo)
-        best, best_key = None, None
-        for e in frontier:
-            ok, disp = check(frozenset(built | {e}))
-            key = (0 if ok else 1, disp if np.isfinite(disp) else np.inf, zmid[e], e)
-            if best_key is None or key < best_key:
-                best, best_key = e, key
-        assert best is not None
+        frontier = sorted(e for e in todo if e in grounded or neighbours[e] & built) or sorted(todo)
+        est = additions(frozenset(built), frontier) if additions is not None else None
+        if est is None:
+            best_key = min(key_of(e) for e in frontier)
+        else:
+            best_key, seen = _best_by_estimates(frontier, est, key_of, seen)
+        best = best_key[3]
         seq.append(best)
         built.add(best)
         todo.discard(best)
@@ -162,13 +182,41 @@ def stiffness_sequence(network: BarNetwork, check: StructureCheck, elements: Opt
     return seq
 
 
+def _best_by_estimates(frontier: list[int], est: dict, key_of: Callable[[int], tuple],
+                       seen: float) -> tuple[tuple, float]:
+    """The smallest check key of a step, checking the undecided candidates and those whose estimate
+    lies within the window of the best check so far (in the estimates' order); and ``seen`` updated.
+
+    A candidate left out has an estimate above (1 + w) times a checked feasible displacement, so
+    its own check could only beat that one if its estimate were off by more than w, and w is
+    WINDOW_SAFETY times the largest difference seen. An estimate of a feasible addition that its
+    check finds infeasible voids the step's estimates: every candidate is checked.
+    """
+    keys = {e: key_of(e) for e in frontier if est.get(e) is None}
+    ranked = sorted((est[e], e) for e in frontier if est.get(e) is not None)
+    best = min(keys.values()) if keys else None
+    for d, e in ranked:
+        w = max(WINDOW, WINDOW_SAFETY * seen)
+        if best is not None and best[0] == 0 and d > best[1] * (1.0 + w):
+            break
+        k = key_of(e)
+        keys[e] = k
+        if k[0] == 1:
+            keys.update({x: key_of(x) for x in frontier if x not in keys})
+            return min(keys.values()), seen
+        if k[1] > 0.0:
+            seen = max(seen, abs(d - k[1]) / k[1])
+        best = k if best is None or k < best else best
+    return best, seen
+
+
 def stiffplan_heuristic(sequence: list[int]) -> dict[int, float]:
     """h(e) = -index of e in the stiffness-only sequence."""
     return {e: -float(i) for i, e in enumerate(sequence)}
 
 
 register_heuristic("stiffplan", lambda ctx: by_table(stiffplan_heuristic(
-    stiffness_sequence(ctx.network, ctx.stiffness, ctx.elements, ctx.progress))))
+    stiffness_sequence(ctx.network, ctx.stiffness, ctx.elements, ctx.progress, ctx.additions))))
 register_heuristic("z", lambda ctx: by_table(z_heuristic(ctx.network)))
 register_heuristic("random", lambda ctx: by_table(random_heuristic(ctx.network, ctx.seed)))
 register_heuristic("dijkstra", lambda ctx: dijkstra_heuristic(ctx.network))

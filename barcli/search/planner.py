@@ -110,7 +110,7 @@ def find_construction(network: BarNetwork, request: PlanRequest, structure: Stru
             progress(Progress("stiffplan", k, n, 0, 0, time.perf_counter() - t0))
 
     h = make_heuristic(request.heuristic, HeuristicContext(network, checker.stiffness_only, request.seed, elements,
-                                                           stiffplan_tick))
+                                                           stiffplan_tick, checker.additions))
     t_heuristic = time.perf_counter() - t0
     full_motion = bool(request.motion)
 

@@ -23,13 +23,15 @@ class StructureModel(Protocol):
 
 class StructureChecker:
     """Tolerance check of partial structures (``tolerance`` m): the one cache of structure results per
-    subset (the search asks again, it keeps none); counts checks (FEA runs, ``fea_checks``) and time."""
+    subset (the search asks again, it keeps none); counts checks (FEA runs, ``fea_checks``), estimate
+    calls (``additions``) and their time."""
 
     def __init__(self, model: StructureModel, tolerance: float) -> None:
         self.model = model
         self.tolerance = tolerance
         self.cache: dict[frozenset, Any] = {}
         self.checks = 0
+        self.estimates = 0       # calls of ``additions`` (one factorisation each)
         self.time = 0.0
 
     def result(self, elements: frozenset) -> StructureResult:
@@ -53,6 +55,19 @@ class StructureChecker:
             return StructureVerdict(False, d, f"max deformation {d * 1e3:.3f} mm at node {r.node} exceeds "
                                               f"tolerance {self.tolerance * 1e3:.3f} mm")
         return StructureVerdict(True, d)
+
+    def additions(self, built: frozenset, candidates: Sequence[int]) -> Optional[dict[int, Optional[float]]]:
+        """Estimated max displacement (m) of ``built`` plus each candidate, from one factorisation
+        (None for a candidate the estimate does not decide); None when the model has no such estimate.
+        Not cached: a ranking by the last bits checks the close candidates (``result``)."""
+        fn = getattr(self.model, "additions", None)
+        if fn is None:
+            return None
+        t0 = time.perf_counter()
+        out = fn(built, candidates)
+        self.time += time.perf_counter() - t0
+        self.estimates += 1
+        return out
 
     def stiffness_only(self, elements: frozenset) -> tuple[bool, float]:
         r = self.result(elements)
