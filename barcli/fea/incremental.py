@@ -35,14 +35,13 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Iterable, Optional, Sequence
+from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
 from .solver import NotPositiveDefinite
 
-if TYPE_CHECKING:
-    from .model import StructuralModel
+# (StructuralModel of .model is named as a string: model.py imports this module)
 
 #: smallest squared pivot of M's Cholesky factor this path accepts (M = I + congruent growth: ~1 and up)
 MIN_PIVOT = 1e-8
