@@ -151,9 +151,9 @@ class SceneChecker:
             svc.stats.fixed_hits += 1
             return why
         svc.show(self.scene)
-        if svc.world.is_free(q, ignore_elements=tuple(ignore)):
+        pairs = svc.world.violations(q, ignore_elements=tuple(ignore))  # one collision query, free or not
+        if not pairs:
             return ""
-        pairs = svc.world.violations(q)
         fixed = [(a, b) for a, b, f in pairs if f]
         if fixed:
             why = "{} vs {}".format(*fixed[0])
@@ -161,10 +161,7 @@ class SceneChecker:
                 svc._fixed.clear()
             svc._fixed[key] = why
             return why
-        pairs = [(a, b) for a, b, _ in pairs if not any(_is_element(x, i) for i in ignore for x in (a, b))]
-        if not pairs:
-            return "collision"
-        a, b = pairs[0]
+        a, b, _ = pairs[0]
         return f"{a} vs {b}"
 
     def fixed(self, q: np.ndarray, ask: bool = True) -> str:
@@ -202,7 +199,3 @@ class SceneChecker:
                                            resolution=resolution or svc.resolution,
                                            angle_step=angle_step or svc.angle_step, include_ends=ends))
 
-
-def _is_element(name, element: int) -> bool:
-    """Does a collision-pair member name the element (``element 12`` or 12)?"""
-    return name == element or str(name) in (f"element {element}", f"element_{element}", str(element))

@@ -88,6 +88,7 @@ def plan_joint_path(
     via: Sequence[Sequence[Sequence[float]]] = (),
     stats: Optional[dict] = None,
     segment_interior: Optional[SegmentFn] = None,
+    coarse_interior: Optional[SegmentFn] = None,
 ) -> Optional[list[np.ndarray]]:
     """A collision-free joint path from ``q_start`` to ``q_goal`` by RRT-Connect, or ``None``.
 
@@ -105,6 +106,10 @@ def plan_joint_path(
     ``segment_interior(q1, q2)``: ``segment_valid`` without its two ends, for segments whose ends
     ``is_valid`` has passed already (the start, the goal, via configurations, tree nodes): each
     configuration is then checked once.
+    ``coarse_interior(q1, q2)``: a cheaper, coarser ``segment_interior`` for the tree's edges (and the
+    simplification): the path it finds is then checked segment by segment with ``segment_interior``
+    (or ``segment_valid``), and if one fails, the tree search runs again with that (``coarse_rejected``
+    in ``stats``). A query the coarse tree cannot solve fails: its edges pass at least as often.
     ``stats`` (if given) receives ``status``, ``time``, ``states_checked``, ``motions_checked``.
     The returned path starts at ``q_start`` and ends at ``q_goal`` exactly.
     """
@@ -136,15 +141,46 @@ def plan_joint_path(
     if not is_valid(qg):
         return finish("goal in collision", None)
     between = segment_interior or segment_valid  # the ends of these segments are valid already
-    if between(qs, qg):
+    if _passes(qs, qg, coarse_interior, between):
         return finish("direct", [qs.copy(), qg.copy()])
     for mids in via:
         pts = [qs] + [np.asarray(m, dtype=float) for m in mids] + [qg]
         if any(np.any(m < lo - tol) or np.any(m > hi + tol) for m in pts[1:-1]):
             continue
-        if all(is_valid(m) for m in pts[1:-1]) and all(between(a, b) for a, b in zip(pts[:-1], pts[1:])):
+        if all(is_valid(m) for m in pts[1:-1]) and (coarse_interior is None or all(
+                coarse_interior(a, b) for a, b in zip(pts[:-1], pts[1:]))) and all(
+                between(a, b) for a, b in zip(pts[:-1], pts[1:])):
             return finish("via", [m.copy() for m in pts])
 
+    tree = segment_interior if coarse_interior is None else coarse_interior
+    states, status = _tree_search(qs, qg, lo, hi, is_valid, segment_valid, tree, budget, seed, simplify, range_, out)
+    if states is not None and coarse_interior is not None:
+        if not all(between(a, b) for a, b in zip(states[:-1], states[1:])):
+            # the coarse tree's path grazes between its samples: search again at the full spacing
+            out["coarse_rejected"] = True
+            counts = (out["states_checked"], out["motions_checked"], out["iterations"])
+            states, status = _tree_search(qs, qg, lo, hi, is_valid, segment_valid, segment_interior, budget, seed,
+                                          simplify, range_, out)
+            out["states_checked"] += counts[0]
+            out["motions_checked"] += counts[1]
+            out["iterations"] += counts[2]
+    if states is None:
+        return finish(status, None)
+    states[0], states[-1] = qs.copy(), qg.copy()
+    return finish("solved", states)
+
+
+def _passes(a: np.ndarray, b: np.ndarray, coarse: Optional[SegmentFn], full: SegmentFn) -> bool:
+    """``full(a, b)``, asked only once the cheaper ``coarse(a, b)`` (if any) has passed."""
+    return (coarse is None or coarse(a, b)) and full(a, b)
+
+
+def _tree_search(qs: np.ndarray, qg: np.ndarray, lo: np.ndarray, hi: np.ndarray, is_valid: StateFn,
+                 segment_valid: SegmentFn, segment_interior: Optional[SegmentFn], budget: float, seed: int,
+                 simplify: bool, range_: Optional[float], out: dict) -> tuple[Optional[list[np.ndarray]], str]:
+    """One seeded RRT-Connect search (and simplification) between two valid configurations: its path
+    (None on failure) and status; ``out`` gets the counts of states, motions and iterations."""
+    n = qs.size
     _seed_ompl(seed)
     space = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
@@ -190,8 +226,7 @@ def plan_joint_path(
     status = planner.solve(ptc)
     try:
         if not pdef.hasExactSolution():
-            out["iterations"] = iterations[0]
-            return finish(f"no path within {budget:g} s ({max_iterations} iterations, {status.asString()})", None)
+            return None, f"no path within {budget:g} s ({max_iterations} iterations, {status.asString()})"
         path = pdef.getSolutionPath()
         if simplify:
             ps = og.PathSimplifier(si)
@@ -207,5 +242,4 @@ def plan_joint_path(
         out["motions_checked"] = mv.calls
         out["iterations"] = iterations[0]
         del mv, planner, pdef, si, ptc
-    states[0], states[-1] = qs.copy(), qg.copy()
-    return finish("solved", states)
+    return states, "solved"

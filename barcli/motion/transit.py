@@ -22,6 +22,8 @@ from .scene import Scene
 from .stats import MotionStats
 
 LIFT_HEIGHTS = (0.15, 0.3, 0.6)  # m: via configurations with the TCP moved out, tried before RRT-Connect
+COARSE = 4  # RRT-Connect grows its trees checking edges this many times coarser; the path found is then
+            # checked at the planning spacing (and FINE-times finer), so only the search is coarse
 
 
 class TransitPlanner:
@@ -73,11 +75,16 @@ class TransitPlanner:
                 return None if path is None else [q.copy() for q in path]
         seed = self._query_seed(q_from, q_to, scene)
         via = self.via_candidates(q_from, q_to, leave, arrive)
+        res_c, ang_c = self.collision.resolution * COARSE, self.collision.angle_step * COARSE
+
         def interior(a, b) -> bool:
             return check.segment_free(a, b, ends=False)
 
+        def interior_coarse(a, b) -> bool:
+            return check.segment_free(a, b, res_c, ang_c, ends=False)
+
         path = plan_joint_path(q_from, q_to, check.is_free, check.segment_free, lo, hi, limit, seed, via=via, stats=st,
-                               segment_interior=interior)
+                               segment_interior=interior, coarse_interior=interior_coarse)
         if path is not None and not self._fine_free(path, check):
             # a graze between the planning samples: plan again with the fine spacing throughout
             res, ang = self.collision.resolution / FINE, self.collision.angle_step / FINE
