@@ -142,11 +142,15 @@ def main() -> int:
     ap.add_argument("--time-limit", type=float, default=120.0)
     from barcli.importers.benchmark import default_cases_dir
 
+    from _cases import need_cases  # bench/_cases.py
+
     ap.add_argument("--cases", default="IA_Arch_subset_4_tets,SP_column,topopt-101_tiny")
     ap.add_argument("--cases-dir", type=Path, default=default_cases_dir(), help="folder holding cases.json")
     ap.add_argument("--skip-sweep", action="store_true")
     ap.add_argument("--skip-portfolio", action="store_true")
     args = ap.parse_args()
+    if not args.skip_portfolio and need_cases(__file__, args.cases_dir, args.cases.split(",")) is None:
+        return 2  # before the sweep's minutes of planning, not after them
     if not args.skip_sweep:
         part_sweep(args)
     if not args.skip_portfolio:

@@ -18,11 +18,12 @@ import time
 from pathlib import Path
 
 from barcli import api
-from barcli.errors import BarcliError
 from barcli.export.check import check_plan
 from barcli.importers.benchmark import default_cases_dir, load_case
 from barcli.model import PlanRequest
 from barcli.robot import load_cell
+
+from _cases import need_cases  # bench/_cases.py
 
 
 def main() -> int:
@@ -37,17 +38,17 @@ def main() -> int:
     ap.add_argument("--contact-tolerance", type=float, default=None, help="m (default 0.00005)")
     ap.add_argument("--no-deformed", action="store_true", help="request deformed_collision false (the design poses)")
     args = ap.parse_args()
+    names = args.cases.split(",")
+    cases = need_cases(__file__, args.cases_dir, names)
+    if cases is None:
+        return 2
     rule = {k: v for k, v in (("clearance", args.clearance), ("insertion_length", args.insertion_length),
                               ("contact_tolerance", args.contact_tolerance)) if v is not None}
     print(f"load average at start: {os.getloadavg()[0]:.1f}", file=sys.stderr)
     print("| case | heuristic | rule | found | plan (s) | check (s) | sound | min clearance (mm), step, phase, bodies |")
     print("|---|---|---|---|---|---|---|---|")
-    for name in args.cases.split(","):
-        try:
-            case = load_case(args.cases_dir, name)
-        except BarcliError as e:
-            print(f"bench/contact.py: {e}", file=sys.stderr)
-            return 2
+    for name in names:
+        case = load_case(args.cases_dir, name, cases)
         cell = load_cell(case.cell)
         for h in args.heuristics.split(","):
             extra = {"deformed_collision": False} if args.no_deformed else {}

@@ -20,9 +20,11 @@ import time
 from pathlib import Path
 
 from barcli import api
-from barcli.importers.benchmark import default_cases_dir, load_case, read_cases
+from barcli.importers.benchmark import default_cases_dir, load_case
 from barcli.model import PlanRequest
 from barcli.robot import load_cell
+
+from _cases import need_cases  # bench/_cases.py
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "tet_arch.json"
 EXAMPLE_CELL = "abb_irb4600_40_255_track"
@@ -56,6 +58,10 @@ def main() -> int:
     ap.add_argument("--cases-dir", type=Path, default=default_cases_dir())
     ap.add_argument("--compensate", action="store_true", help="also plan with compensate_deflection (on)")
     args = ap.parse_args()
+    names = [c for c in args.cases.split(",") if c]
+    cases = need_cases(__file__, args.cases_dir, names)
+    if cases is None:
+        return 2
     print("| case | heuristic | status off / on | wall time off / on (s) | CPU time off / on (s) | on / off (CPU) | "
           "states off / on | "
           "backtracks off / on | max fit-up gap (mm) | max displacement near robot off / on (mm) | "
@@ -64,8 +70,7 @@ def main() -> int:
     if not args.no_example:
         print(row("tet_arch (README example)", api.load_design(EXAMPLE), load_cell(EXAMPLE_CELL),
                   PlanRequest(), EXAMPLE_CELL, args.compensate), flush=True)
-    cases = read_cases(args.cases_dir)
-    for name in [c for c in args.cases.split(",") if c]:
+    for name in names:
         case = load_case(args.cases_dir, name, cases)
         cell = load_cell(case.cell)
         for h in args.heuristics.split(","):

@@ -26,9 +26,10 @@ sys.path.insert(0, str(ROOT))
 
 from barcli.fea import StructuralModel  # noqa: E402
 from barcli.fea.solver import available_backends  # noqa: E402
-from barcli.errors import BarcliError  # noqa: E402
 from barcli.importers import import_file  # noqa: E402
-from barcli.importers.benchmark import case_record, default_cases_dir, read_cases  # noqa: E402
+from barcli.importers.benchmark import default_cases_dir  # noqa: E402
+
+from _cases import need_cases  # noqa: E402  (bench/_cases.py)
 
 DEFAULT_CASES = ("SP_arch,IT_arch,SP_column,topopt_vault_tiny_S10,IA_Arch_subset_4_tets,"
                  "topopt-101_tiny,topopt-100,C_shape")
@@ -106,13 +107,11 @@ def main() -> int:
     ap.add_argument("--pynite-repeat", type=int, default=3)
     ap.add_argument("--no-pynite", action="store_true")
     args = ap.parse_args()
-    try:
-        cases = read_cases(args.cases_dir)
-        names = args.cases.split(",")
-        records = {n: case_record(args.cases_dir, n, cases) for n in names}
-    except BarcliError as e:
-        print(f"bench/fea.py: {e}", file=sys.stderr)
+    names = args.cases.split(",")
+    cases = need_cases(__file__, args.cases_dir, names)
+    if cases is None:
         return 2
+    records = {n: cases.cases[n] for n in names}
     backends = available_backends()
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; backends: {', '.join(backends)}; "
           f"{args.repeat} runs per median")

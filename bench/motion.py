@@ -27,11 +27,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from barcli.errors import BarcliError  # noqa: E402
-from barcli.importers.benchmark import case_record, default_cases_dir, load_case, read_cases  # noqa: E402
+from barcli.importers.benchmark import default_cases_dir, load_case  # noqa: E402
 from barcli.model import PlanRequest  # noqa: E402
 from barcli.motion import MotionPlanner  # noqa: E402
 from barcli.robot import load_cell  # noqa: E402
+
+from _cases import need_cases  # noqa: E402  (bench/_cases.py)
 
 
 def z_order(net) -> list[int]:
@@ -87,12 +88,8 @@ def main() -> int:
     ap.add_argument("--pairs", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    try:
-        cases = read_cases(args.cases_dir)
-        for name in (args.assembly, args.extrusion):
-            case_record(args.cases_dir, name, cases)
-    except BarcliError as e:
-        print(f"bench/motion.py: {e}", file=sys.stderr)
+    cases = need_cases(__file__, args.cases_dir, (args.assembly, args.extrusion))
+    if cases is None:
         return 2
     lines = ["| primitive | success | median (ms) | max (ms) |", "|---|---|---|---|"]
     notes = []

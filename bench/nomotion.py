@@ -198,12 +198,17 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--wall", action="store_true", help="phases in wall seconds (default: CPU seconds)")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--cases-dir", type=Path, default=None,
+                    help="folder holding cases.json (default: $BARCLI_SHARED_CASES, else bench/cases)")
     args = ap.parse_args()
-    from barcli.importers.benchmark import default_cases_dir, load_case, read_cases
+    from _cases import need_cases  # bench/_cases.py; imported here: a --one process times its own imports
+    from barcli.importers.benchmark import default_cases_dir, load_case
     from barcli.model import save_document
 
-    cases_dir = default_cases_dir()
-    records = read_cases(cases_dir)
+    cases_dir = args.cases_dir or default_cases_dir()
+    records = need_cases(__file__, cases_dir, [spec.partition(":")[0] for spec in args.cases.split(",")])
+    if records is None:
+        return 2
     work = Path(tempfile.mkdtemp(prefix="nomotion-"))
     trees = [("new", sys.executable, None)] + ([("old", args.old_python, str(Path(args.old).resolve()))]
                                                if args.old else [])

@@ -26,10 +26,11 @@ import time
 from pathlib import Path
 
 from barcli import api
-from barcli.errors import BarcliError
-from barcli.importers.benchmark import case_record, default_cases_dir, load_case, read_cases
+from barcli.importers.benchmark import default_cases_dir, load_case
 from barcli.model import PlanRequest
 from barcli.robot import load_cell
+
+from _cases import need_cases  # bench/_cases.py
 
 
 def main() -> int:
@@ -43,14 +44,11 @@ def main() -> int:
     ap.add_argument("--check", action="store_true", help="time and barcli-check every solved plan")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
     args = ap.parse_args()
-    try:
-        cases = read_cases(args.cases_dir)
-        names = args.cases.split(",") if args.cases else sorted(cases.cases)
-        for name in names:
-            case_record(args.cases_dir, name, cases)
-    except BarcliError as e:
-        print(f"bench/plan.py: {e}", file=sys.stderr)
+    names = [n for n in args.cases.split(",") if n]
+    cases = need_cases(__file__, args.cases_dir, names)
+    if cases is None:
         return 2
+    names = names or sorted(cases.cases)
     rows: list[dict] = []
     print("| case | process | bars | heuristic | found | wall time (s) | CPU (s) | s per element | states | backtracks "
           "| max deformation (mm) | tolerance (mm) | max fit-up gap (mm) | max displacement near robot (mm) | check | min clearance (mm) "

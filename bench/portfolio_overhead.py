@@ -61,23 +61,28 @@ def main() -> int:
     from barcli.batch import plan_portfolio
     from barcli.batch.cluster import connect
     from barcli.batch.tasks import Job, warm_up
-    from barcli.importers.benchmark import load_case
+    from barcli.importers.benchmark import default_cases_dir, load_case
     from barcli.model import PlanRequest
 
-    here = Path(__file__).resolve().parent
+    from _cases import need_cases  # bench/_cases.py
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default="1_exp_tets")
-    ap.add_argument("--cases-dir", type=Path, default=here / "cases")
+    ap.add_argument("--cases-dir", type=Path, default=default_cases_dir(),
+                    help="folder holding cases.json (default: $BARCLI_SHARED_CASES, else bench/cases)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--cli", action="store_true", help="time `barcli plan --workers N` runs end to end")
     args = ap.parse_args()
+    cases = need_cases(__file__, args.cases_dir, [args.case])
+    if cases is None:
+        return 2
     if args.cli:
         return cli_runs(args)
 
     warm_up()
-    case = load_case(args.cases_dir, args.case)
+    case = load_case(args.cases_dir, args.case, cases)
     req = PlanRequest(process=case.process, tolerance=case.tolerance, time_limit=args.time_limit)
     job = Job(name=args.case, design=case.network, cell=case.cell, request=req, design_name=args.case,
               cell_name=case.cell)

@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from barcli.collision import CollisionWorld
-from barcli.errors import BarcliError
-from barcli.importers.benchmark import BenchmarkCases, default_cases_dir, load_case, read_cases
+from barcli.importers.benchmark import BenchmarkCases, default_cases_dir, load_case
 from barcli.model import bar_frame
 from barcli.robot import RobotKinematics, load_cell
+
+from _cases import need_cases  # bench/_cases.py
 
 
 
@@ -146,10 +147,8 @@ def main() -> int:
     ap.add_argument("--cases-dir", type=Path, default=default_cases_dir(), help="folder holding cases.json")
     ap.add_argument("--n", type=int, default=20000)
     args = ap.parse_args()
-    try:
-        cases = read_cases(args.cases_dir)
-    except BarcliError as e:
-        print(f"bench/robot.py: {e}", file=sys.stderr)
+    cases = need_cases(__file__, args.cases_dir, ["SP_arch"])  # the collision checks' structure
+    if cases is None:
         return 2
     t = time.perf_counter()
     x = 0

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -164,16 +165,49 @@ def test_missing_folder_and_unknown_case_are_one_line(tmp_path, shared_cases) ->
         read_cases(d)
 
 
+# every bench script that reads the benchmark cases, and how it is given the folder (scale.py plans synthetic
+# frames and serve.py the README example and barcli.examples: neither reads cases)
+CASES_SCRIPTS = {
+    "plan.py": "flag", "motion.py": "flag", "fea.py": "flag", "robot.py": "flag", "contact.py": "flag",
+    "deformed.py": "flag", "batch.py": "flag", "portfolio_overhead.py": "flag",
+    "same_plans.py": "env", "nomotion.py": "env",
+}
+
+
+def test_every_bench_script_that_reads_cases_is_in_the_refusal_test(repo_root) -> None:
+    reads = {p.name for p in (repo_root / "bench").glob("*.py")
+             if not p.name.startswith("_") and re.search(r"\b(load_case|read_cases|need_cases)\b", p.read_text())}
+    assert reads == set(CASES_SCRIPTS)
+
+
 def test_bench_scripts_refuse_a_folder_without_cases(tmp_path, repo_root) -> None:
-    """Each bench script exits non-zero with one line, no traceback, before any work."""
-    runs = {s: subprocess.Popen([sys.executable, str(repo_root / "bench" / s), "--cases-dir", str(tmp_path)],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-            for s in ("plan.py", "motion.py", "fea.py", "robot.py")}
+    """Each bench script that reads cases exits 2 with one line naming the folder, no traceback, before any
+    work: nothing on stdout (no table, no sweep), no output written."""
+    empty, out = tmp_path / "empty", tmp_path / "out"
+    empty.mkdir()
+    out.mkdir()
+    extra = {"batch.py": ["--out", str(out / "batch")], "same_plans.py": [str(out / "same_plans")]}
+    runs = {}
+    for script, how in CASES_SCRIPTS.items():
+        env = {k: v for k, v in os.environ.items() if k != "BARCLI_SHARED_CASES"}
+        argv = [sys.executable, str(repo_root / "bench" / script), *extra.get(script, [])]
+        if how == "flag":
+            argv += ["--cases-dir", str(empty)]
+        else:
+            env["BARCLI_SHARED_CASES"] = str(empty)
+        runs[script] = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                        cwd=tmp_path, env=env)
     for script, proc in runs.items():
-        out, err = proc.communicate(timeout=120)
-        assert proc.returncode == 2, (script, out, err)
+        try:
+            stdout, err = proc.communicate(timeout=300)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            raise
+        assert proc.returncode == 2, (script, stdout, err)
         assert "Traceback" not in err and err.strip().count("\n") == 0, (script, err)
-        assert "no benchmark cases here" in err and str(tmp_path) in err, (script, err)
+        assert err.startswith(f"bench/{script}: {empty}: no benchmark cases here"), (script, err)
+        assert stdout == "", (script, stdout)
+    assert list(out.iterdir()) == [] and list(empty.iterdir()) == []
 
 
 def test_readme_import_example_places_the_short_arch_as_cases_json_does(repo_root, shared_cases, tmp_path) -> None:
