@@ -142,8 +142,12 @@ def _summary(out: Path) -> dict:
 def test_local_cluster_equals_one_by_one_plans(designs, tmp_path, capsys):
     out = tmp_path / "out"
     names = ["arch_a", "arch_b", "arch_c", "arch_d", "arch_bad"]
-    r = subprocess.run(BARCLI + ["batch", *[str(designs[n]) for n in names], "--cell", CELL, "-o", str(out),
-                                 "--workers", "2", "--no-motion", "--reproducible", "--quiet"],
+    with_motion = "arch_a"  # the smallest (6 bars) plans with robot motions, the others --no-motion
+    manifest = tmp_path / "manifest.json"
+    manifest.write_text(json.dumps({"version": 1, "variants": [
+        {"design": str(designs[n]), **({} if n == with_motion else {"request": {"motion": False}})} for n in names]}))
+    r = subprocess.run(BARCLI + ["batch", "--manifest", str(manifest), "--cell", CELL, "-o", str(out),
+                                 "--workers", "2", "--reproducible", "--quiet"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "Traceback" not in r.stderr and "Warning" not in r.stderr, r.stderr
@@ -152,8 +156,13 @@ def test_local_cluster_equals_one_by_one_plans(designs, tmp_path, capsys):
     (tmp_path / "one").mkdir()
     for n in names[:4]:
         one = tmp_path / "one" / f"{n}.plan.json"  # as deep as out/: the same relative design reference
-        assert main(["plan", str(designs[n]), "--cell", CELL, "-o", str(one), "--no-motion", "--reproducible"]) == 0
+        flags = [] if n == with_motion else ["--no-motion"]
+        assert main(["plan", str(designs[n]), "--cell", CELL, "-o", str(one), *flags, "--reproducible"]) == 0
         assert batch[f"{n}.plan.json"] == one.read_bytes(), n  # byte for byte
+        plan = load_document(one, "Plan")
+        assert plan.motion == (n == with_motion)
+        if n == with_motion:
+            assert plan.status == "solved" and plan.total_cycle_time > 0 and plan.steps[0].actions, n
     capsys.readouterr()
     s = _summary(out)
     assert s["complete"] and s["counts"] == {"solved": 4, "failed": 1}
@@ -301,6 +310,26 @@ def test_portfolio_winner_solved_and_reproducible(cluster, designs, tmp_path, ca
     assert (won.heuristic, won.seed) == ("random", int(member.split("-")[1]))
     assert f"won by {member}" in capsys.readouterr().out
     cluster.assert_idle("portfolio members still running")
+
+
+def test_portfolio_on_the_embedded_local_cluster(designs, tmp_path):
+    """`barcli plan --workers 2 --portfolio` without --scheduler: the members race on a LocalCluster; with
+    --reproducible the first solved in portfolio order wins and is that member's own plan."""
+    out = tmp_path / "portfolio.json"
+    r = subprocess.run(BARCLI + ["plan", str(designs["arch_c"]), "--cell", CELL, "-o", str(out), "--workers", "2",
+                                 "--portfolio", "heuristics", "--no-motion", "--reproducible"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr, r.stderr
+    plan = load_document(out, "Plan")
+    assert plan.status == "solved" and not plan.motion
+    assert plan.meta["portfolio"]["member"] == "stiffplan" and plan.meta["portfolio"]["members"] == ["stiffplan", "z"]
+    single = tmp_path / "single.json"
+    assert main(["plan", str(designs["arch_c"]), "--cell", CELL, "-o", str(single), "--heuristic", "stiffplan",
+                 "--no-motion", "--reproducible"]) == 0
+    one = load_document(single, "Plan")
+    assert plan.heuristic == one.heuristic == "stiffplan"
+    assert plan.model_copy(update={"meta": {k: v for k, v in plan.meta.items() if k != "portfolio"}}) == one
 
 
 def _plan_stopped_once_the_sequence_is_found(design, cell, reached: str, stop: str) -> dict:

@@ -279,6 +279,63 @@ def test_no_motion_plan_is_the_cli_plan(server, network_design, workdir):
     assert status == 200, resp
     view = outputs(resp)
     assert view["Order"] == cli["sequence"][:5] and len(view["Built"]) == 5
+    # without Design: the design this server planned (pasted JSON, so the plan names no file)
+    status, resp = client.solve("/barcli/plan_view", payload(Plan=(STR, out["Plan"][0]), Step=(INT, 4)))
+    assert status == 200, resp
+    assert outputs(resp)["Built"] == view["Built"] and outputs(resp)["Order"] == view["Order"]
+
+
+def test_plan_view_without_design_uses_the_design_the_plan_names(server, workdir):
+    """Plan, Step, Time only: the bars come from the plan's design file in --workdir (checked by its
+    content hash); a design that is not there, outside --workdir or changed is a Hops error."""
+    from barcli import api
+    from barcli.model import content_hash
+
+    client = server[0]
+    r = barcli("plan", "small.json", "--cell", CELL, "--no-motion", "-o", "view_plan.json", cwd=workdir)
+    assert r.returncode == 0, r.stderr
+    text = (workdir / "view_plan.json").read_text()
+    plan = json.loads(text)
+    assert plan["data"]["design"] == "small.json" and plan["data"]["design_sha256"]
+    bars = {b["id"]: b["axis"]["data"] for b in json.loads((workdir / "small.json").read_text())["data"]["bars"]}
+    want = [(tuple(bars[e]["start"]), tuple(bars[e]["end"])) for e in plan["data"]["sequence"][:4]]
+    for given in (text, "view_plan.json"):  # the plan's text, or the plan as a file in --workdir
+        status, resp = client.solve("/barcli/plan_view", payload(Plan=(STR, given), Step=(INT, 3), Time=(NUM, 0.0)))
+        assert status == 200, resp
+        view = outputs(resp)
+        assert view["Order"] == plan["data"]["sequence"][:4]
+        assert np.allclose(np.asarray(view["Built"], dtype=float), np.asarray(want), rtol=0.0, atol=1e-12), view
+        assert not any("connect the Design" in w for w in resp["warnings"])
+
+    def edited(**fields):
+        doc = json.loads(text)
+        doc["data"].update(fields)
+        return json.dumps(doc)
+
+    outside_sha = content_hash(api.load_design(workdir.parent / "outside.json", validate=False))
+    cases = [(edited(design="nowhere.json"), "neither a file in the server's --workdir"),
+             (edited(design="../outside.json", design_sha256=outside_sha), "neither a file in the server's --workdir"),
+             (edited(design_sha256="0" * 64), "has changed since the plan was made")]
+    for plan_text, why in cases:
+        status, resp = client.solve("/barcli/plan_view", payload(Plan=(STR, plan_text), Step=(INT, 3)))
+        assert status == 400 and resp["values"] == [] and len(resp["errors"]) == 1, resp
+        msg = resp["errors"][0]
+        assert msg.startswith("Design: connect Design") and why in msg and "\n" not in msg, msg
+    status, resp = client.solve("/barcli/validate", payload(Design=(STR, "tet_arch.json")))
+    assert status == 200 and outputs(resp)["Valid"] == [True]
+
+
+def test_authorization_bearer_token(server):
+    """The other way to send the token: right token served, wrong one a 401 Hops error, then served again."""
+    bare = Client(server[0].url, token=None)
+    right, wrong = {"Authorization": f"Bearer {TOKEN}"}, {"Authorization": "Bearer nope"}
+    status, comps = bare.request("GET", "/", headers=right)
+    assert status == 200 and len(comps) == 5
+    status, resp = bare.request("POST", "/barcli/validate", payload(Design=(STR, "tet_arch.json")), headers=wrong)
+    assert status == 401 and resp["values"] == [] and len(resp["errors"]) == 1, resp
+    assert "wrong token" in resp["errors"][0] and "Authorization: Bearer" in resp["errors"][0]
+    status, resp = bare.request("POST", "/barcli/validate", payload(Design=(STR, "tet_arch.json")), headers=right)
+    assert status == 200 and outputs(resp)["Valid"] == [True], resp
 
 
 def test_full_plan_through_the_async_path_passes_barcli_check(server, workdir):

@@ -28,7 +28,8 @@ a file path inside DIR; geometry comes back in the design's units, deformations 
   /barcli/plan       Design, Cell, Options (barcli plan flags), NoMotion
                      -> Plan (JSON), Status, Sequence, Deformation (m per step), TcpPaths
                         (polylines), Report (failure report JSON)
-  /barcli/plan_view  Plan, Step (default last), Time (s), Design (for the bars' geometry)
+  /barcli/plan_view  Plan, Step (default last), Time (s), Design (optional: default the design
+                     the plan names, in DIR or planned by this server)
                      -> Built (lines in order), Order, JointNames, JointValues, TotalTime
 
 Plans that take longer than --wait come back with Status "running (job ID, ...)": solve the
@@ -49,9 +50,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--port", type=whole_number("a port", 0), default=5000, help="port (default 5000; 0: any free)")
     p.add_argument("--workdir", metavar="DIR", help="text inputs may name files inside DIR (nothing outside it)")
     p.add_argument("--token", metavar="TOKEN", help="required on every request (default: $BARCLI_SERVE_TOKEN)")
-    p.add_argument("--workers", type=whole_number("a number of worker processes"),
+    p.add_argument("--workers", type=whole_number("a number of worker processes"), metavar="N",
                    default=max(1, min(4, (os.cpu_count() or 2) - 1)),
-                   help="plans solved at once, each in its own process (default %(default)s: CPUs - 1, at most 4)")
+                   help="plans solved at once, each in its own process (default: CPUs - 1, between 1 and 4; "
+                        "%(default)s here)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="plans run on this Dask scheduler's workers (barcli batch's cluster, e.g. "
                         "tcp://10.0.0.5:8786); validate, network, analyze and plan_view stay local")

@@ -70,8 +70,9 @@ def components() -> list[Component]:
              Param("Step", I, "0-based step: the bars placed up to and including it (default: the last; -1: none)",
                    optional=True),
              Param("Time", N, "time on the plan's clock, s (default 0)", optional=True, default=0.0),
-             Param("Design", T, "the design the plan was made for (gives the bars' geometry)" + _WORKDIR,
-                   optional=True)],
+             Param("Design", T, "the design the plan was made for (gives the bars' geometry)" + _WORKDIR
+                   + " (optional: default the design the plan names, a file in --workdir or one this server "
+                     "planned, checked by content hash)", optional=True)],
             [Param("Built", "line", "bar axes placed up to Step, in construction order", LIST),
              Param("Order", I, "their element ids, same order", LIST),
              Param("JointNames", T, "robot joint names", LIST),

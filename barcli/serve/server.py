@@ -107,6 +107,39 @@ def resolve_document(text: str, name: str, workdir: Optional[str]) -> Source:
     return Source("path", str(p), t)
 
 
+def plan_design_candidates(plan: Source, workdir: Optional[str], planned: Any = ()) -> list[Source]:
+    """Where the design a plan names may be, for plan_view without Design: the Design inputs of plan
+    jobs this server ran whose plan has the same ``design_sha256`` (``planned``: (sha, Source) pairs,
+    newest first), then the file the plan's ``design`` names, beside the plan (a plan file in --workdir)
+    and in --workdir itself (``<name>.json`` too for a bare name), never outside --workdir nor without one.
+    The solver keeps the first whose content hash is the plan's."""
+    from .solvers import plan_fields
+
+    try:
+        ref, sha = plan_fields(plan)
+    except BarcliError:
+        return []  # the solver reports the unreadable plan
+    out = [src for s, src in planned if sha is not None and s == sha]
+    if workdir is None or not ref:
+        return out
+    root = Path(workdir)
+    names = [ref] + ([ref + ".json"] if not Path(ref).suffix else [])
+    folders = ([Path(plan.value).parent] if plan.kind == "path" else []) + [root]
+    seen = set()
+    for folder in folders:
+        for name in names:
+            try:
+                p = (folder / name).resolve()
+                p.relative_to(root)
+                if p in seen or not p.is_file():
+                    continue
+            except (ValueError, OSError):
+                continue
+            seen.add(p)
+            out.append(Source("path", str(p), name))
+    return out
+
+
 RHINO_UNITS = {"Meters": "m", "Millimeters": "mm"}
 
 
@@ -169,6 +202,16 @@ class BarcliHopsServer(ThreadingHTTPServer):
             raise _Reply(404, hops_error(f"no barcli component at {path}; components: "
                                          + ", ".join(sorted(self.components))))
         return comp
+
+    def planned_designs(self) -> list[tuple[str, Source]]:
+        """(design_sha256, Design input) of the plan jobs this server keeps, newest first."""
+        out = []
+        for job in reversed(list(self.jobs.jobs.values())):
+            design = job.kwargs.get("Design") if job.solver == "plan" and job.state == "done" else None
+            sha = job.outputs.get("_design_sha256") if isinstance(job.outputs, dict) else None
+            if isinstance(design, Source) and sha:
+                out.append((sha, design))
+        return out
 
     def server_close(self) -> None:
         self.jobs.shutdown()
@@ -304,6 +347,8 @@ class _Handler(BaseHTTPRequestHandler):
                     if comp.uri != "/barcli/validate" or not value.strip()[:1] in ("{", "["):
                         raise
                     out[name] = Source("unreadable", str(e), "")  # validate reports broken JSON as a finding
+        if comp.uri == "/barcli/plan_view" and out.get("Design") is None and isinstance(out.get("Plan"), Source):
+            out["PlanDesigns"] = plan_design_candidates(out["Plan"], cfg.workdir, self.server.planned_designs())
         if comp.uri == "/barcli/network" and not inputs.get("Units"):
             out["Units"] = _units_of(self._payload)
         out["workdir"] = cfg.workdir
@@ -349,4 +394,5 @@ def make_server(config: ServeConfig, plan_backend: Any = None) -> BarcliHopsServ
     return BarcliHopsServer(config, plan_backend=plan_backend)
 
 
-__all__ = ["BarcliHopsServer", "MAX_BODY_BYTES", "ServeConfig", "make_server", "resolve_document"]
+__all__ = ["BarcliHopsServer", "MAX_BODY_BYTES", "ServeConfig", "make_server", "plan_design_candidates",
+           "resolve_document"]

@@ -285,28 +285,75 @@ def plan(Design: Source, Cell: Source, Options: Optional[str] = None, NoMotion: 
         warnings.append(f"no plan found ({result.status}): {reason}")
     return {"Plan": dumps_document(result), "Status": result.status, "Sequence": list(result.sequence),
             "Deformation": [float(st.max_deformation or 0.0) for st in result.steps], "TcpPaths": paths,
-            "Report": report, "_warnings": warnings}
+            "Report": report, "_warnings": warnings,
+            "_design_sha256": result.design_sha256}  # the server finds the plan's design by it (plan_view)
 
 
 # --------------------------------------------------------------------------------------------
 # /barcli/plan_view
 # --------------------------------------------------------------------------------------------
 
+def plan_fields(plan: Source) -> tuple[str, Optional[str]]:
+    """What a plan document records about its design: (``design`` name or file, ``design_sha256``)."""
+    doc = plan.document()
+    data = doc.get("data", doc) if isinstance(doc, dict) else {}
+    data = data if isinstance(data, dict) else {}
+    ref, sha = data.get("design"), data.get("design_sha256")
+    return (ref if isinstance(ref, str) else ""), (sha if isinstance(sha, str) and sha else None)
+
+
+def _plans_design(Plan: Source, candidates: list, workdir: Optional[str]) -> tuple[Source, Any]:
+    """The design a plan names, from ``candidates`` (designs this server planned with the same content
+    hash, files in --workdir the plan names): the first whose content is the plan's; else an InputError
+    telling the user to connect Design."""
+    from ..errors import BarcliError
+    from ..model import content_hash
+
+    ref, sha = plan_fields(Plan)
+    changed = []
+    for cand in candidates:
+        try:
+            net = _design(cand, validate=False)
+        except BarcliError:
+            continue
+        if sha is None or content_hash(net) == sha:
+            return cand, net
+        changed.append(cand.label or "a design")
+    name = repr(ref) if ref else "(unnamed)"
+    if changed:
+        why = f"its design {changed[0]} in the server's --workdir has changed since the plan was made"
+    elif not ref and not sha:
+        why = "the plan names no design"
+    elif workdir is None:
+        why = (f"its design {name} is not one this server planned, and without barcli serve --workdir DIR "
+               "no file is looked up")
+    else:
+        why = f"its design {name} is neither a file in the server's --workdir nor one this server planned"
+    raise InputError(f"connect Design (the design the plan was made for): the plan holds only bar ids and {why}",
+                     where="Design")
+
+
 def plan_view(Plan: Source, Step: Optional[int] = None, Time: Optional[float] = None,
-              Design: Optional[Source] = None, workdir: Optional[str] = None, **_: Any) -> dict:
-    """gh_bridge's Plan Import on a plan: Built (bars up to Step, in order), Order, joint values at Time."""
+              Design: Optional[Source] = None, PlanDesigns: Optional[list] = None, workdir: Optional[str] = None,
+              **_: Any) -> dict:
+    """gh_bridge's Plan Import on a plan: Built (bars up to Step, in order), Order, joint values at Time.
+
+    Without ``Design`` the bars come from the design the plan names (``PlanDesigns``: the server's
+    candidates, see :func:`barcli.serve.server.plan_design_candidates`), checked against the plan's
+    ``design_sha256``; none found is an InputError asking to connect Design, never an empty Built."""
     _gh_bridge()
     from gh_bridge.plan_view import PlanReadError, PlanView
 
     from ..model import to_document
 
     plan_doc = to_document(Plan.load("Plan"))
-    net_doc = None
-    if Design is not None:
-        net_doc = to_document(_design(Design, validate=False))
-        units = design_units(Design)  # the loaded design is in metres; lines go back in its own units
+    given = Design is not None
+    if given:
+        net = _design(Design, validate=False)
     else:
-        units = "m"
+        Design, net = _plans_design(Plan, list(PlanDesigns or []), workdir)
+    net_doc = to_document(net)
+    units = design_units(Design)  # the loaded design is in metres; lines go back in its own units
     try:
         view = PlanView(plan_doc, where="Plan", network=net_doc, network_where="Design")
     except PlanReadError as e:
@@ -316,11 +363,15 @@ def plan_view(Plan: Source, Step: Optional[int] = None, Time: Optional[float] = 
     if n and not -1 <= step < n:
         raise InputError(f"step {step} out of range -1..{n - 1} (the plan has {n} steps)", where="Step")
     built = view.built_after_step(step) if n else []
+    missing = [e for e in built if e not in view.bar_lines]
+    if missing:
+        source = "" if given else f" (found {Design.label or 'by the plan'})"
+        raise InputError(f"the design{source} has no bar {missing[0]} the plan builds"
+                         f"{f' (and {len(missing) - 1} more)' if len(missing) > 1 else ''}: connect the Design "
+                         "the plan was made for", where="Design")
     s = UNIT_SCALE[units]
-    lines = [tuple(tuple(c / s for c in p) for p in view.bar_lines[e]) for e in built if e in view.bar_lines]
+    lines = [tuple(tuple(c / s for c in p) for p in view.bar_lines[e]) for e in built]
     warnings = list(view.notes)
-    if Design is None:
-        warnings.append("connect the Design to see the bars (the plan holds only their ids)")
     joints = view.joint_values_at(0.0 if Time is None else float(Time))
     return {"Built": lines, "Order": list(built), "JointNames": list(joints), "JointValues": list(joints.values()),
             "TotalTime": float(view.total_time), "_warnings": warnings}
@@ -328,5 +379,5 @@ def plan_view(Plan: Source, Step: Optional[int] = None, Time: Optional[float] = 
 
 SOLVERS = {"validate": validate, "network": network, "analyze": analyze, "plan": plan, "plan_view": plan_view}
 
-__all__ = ["OPTION_FLAGS", "SOLVERS", "Source", "analyze", "network", "parse_options", "plan", "plan_view",
-           "validate"]
+__all__ = ["OPTION_FLAGS", "SOLVERS", "Source", "analyze", "network", "parse_options", "plan", "plan_fields",
+           "plan_view", "validate"]
