@@ -107,8 +107,9 @@ def main(out: Path = Path(__file__).parent / "contact_phases.png") -> None:
     a2.add_patch(Rectangle((-30, 40), 60, 40, fc="#cccccc"))
     a2.annotate("nozzle tip: may touch the element printed\nand the elements meeting at its node", xy=(1, 6),
                 xytext=(12, 10), fontsize=8, color=COLOUR["nozzle"], arrowprops=dict(arrowstyle="->"))
-    a2.text(16, 30, f"cone, heater, body, robot: >= {c:g} mm from\nevery element, the one printed included",
-            fontsize=8, va="center")
+    # the nozzle rule names no clearance: distance >= 0 (no contact), not the assembly's clearance
+    a2.text(16, 30, "cone, heater, body, robot: no contact\n(distance >= 0) with any element, the one\nprinted "
+            "included, obstacles or the floor", fontsize=8, va="center")
     a2.annotate("", xy=(0, 95), xytext=(0, 82), arrowprops=dict(arrowstyle="->", lw=2, color=COLOUR["nozzle"]))
     a2.text(2, 92, "retreat: nozzle rule, the element just printed stands", fontsize=8)
     a2.set_xlim(-70, 70)

@@ -97,6 +97,10 @@ def test_end_to_end_plan_is_sound_and_its_rapid_passes(planned, repo_root, capsy
     assert rep.max_deformation == pytest.approx(worst, rel=1e-9)
     assert rep.configurations_checked > 2 * sum(len(a.trajectory.points) for s in plan.steps for a in s.actions
                                                 if a.trajectory)
+    # every insert phase measured by check's own FK, within the plan's insertion_length (+1 um)
+    inserts = [a for s in plan.steps for a in s.actions if (a.parameters or {}).get("phase") == "insert"]
+    assert inserts and len(rep.insert_travels) == len(inserts)
+    assert max(r["travel_m"] for r in rep.insert_travels) <= plan.insertion_length + 1e-6
     # CLI: exit 0 and a one-line verdict
     assert main(["check", str(d / "plan.json"), "--design", str(d / "design.json"),
                  "--cell", "abb_irb4600_40_255_track"]) == 0

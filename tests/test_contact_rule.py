@@ -144,9 +144,76 @@ def test_sliding_approach_is_rejected_and_a_separating_approach_is_found(cell) -
         assert TEMPLATES["place"].phase("approach").contact == "clear"
 
 
-def _extrusion_line() -> BarNetwork:
+def _timed(motions, names, element, grasp_T, phases=None):
+    """Plan actions of motions, one second per configuration (slow enough for every joint limit)."""
+    from barcli.model import Action, Frame, JointTrajectory, JointTrajectoryPoint
+
+    out = []
+    for k, m in enumerate(motions):
+        pts = [JointTrajectoryPoint(joint_values=[float(v) for v in q], time_from_start={"secs": i})
+               for i, q in enumerate(m.configs)]
+        out.append(Action(template=m.template, trajectory=JointTrajectory(joint_names=list(names), points=pts),
+                          grasp=Frame.from_matrix(grasp_T) if m.held else None, attached=element if m.held else None,
+                          tool_on=m.tool_on, parameters={"phase": phases[k] if phases else m.phase}))
+    return out
+
+
+def _pair_plan(actions, req):
+    from barcli.model import Plan, Step
+
+    return Plan(sequence=[0, 1], tolerance=0.01, clearance=req.clearance, insertion_length=req.insertion_length,
+                contact_tolerance=req.contact_tolerance, deformed_collision=False,
+                steps=[Step(index=0, element=0), Step(index=1, element=1, actions=actions)])
+
+
+def test_check_rejects_an_insert_phase_longer_than_insertion_length(cell) -> None:
+    """The 70 mm slide along B's own axis, all of it labelled ``insert``: the insert rule lets the held bar
+    touch A all along, so only the insertion length tells it apart; ``barcli check`` measures, by its own
+    FK, 70 mm of held-bar travel to the release pose against the 10 mm allowed and says so. The planner's
+    own approach + insert of the same bar passes, its insert travelling at most insertion_length."""
+    net = tangent_pair()
+    req = PlanRequest()
+    with MotionPlanner(cell, net, req) as mp:
+        ep = mp.plan_element(1, frozenset({0}))
+        assert ep is not None, mp.failure_reason(1)
+        place = [m for m in ep.motions if m.template == "place"]
+        grasp_T = ep.grasp_T
+        x = np.array(B[1]) - np.array(B[0])
+        x /= np.linalg.norm(x)
+        slide = ApproachPath(0, -req.approach_distance * x, np.zeros(3))
+        T_final = bar_frame(np.asarray(B[0]), np.asarray(B[1]))
+        app_poses, ins_poses = slide.split_poses(T_final, 0.2, req.insertion_length)
+        tcp = [P @ np.linalg.inv(grasp_T) for P in app_poses + ins_poses[1:]]
+        confs, why = mp.reach.follow(tcp[::-1], place[1].configs[-1])
+        assert confs is not None, why
+        names = list(mp.joint_names)
+    assert req.approach_distance == pytest.approx(0.07) and req.insertion_length == pytest.approx(0.01)
+    whole = Motion("place", "insert", confs[::-1], held=True, tool_on=True, contact=Contact("insert", 1))
+    report = check_plan(_pair_plan(_timed([whole], names, 1, grasp_T), req), net, cell, deformation=False)
+    assert report.kinds() == {"insertion"}, [p.line() for p in report.problems]  # the contacts themselves pass
+    (bad,) = report.problems
+    assert (bad.step, bad.element, bad.action, bad.template, bad.time) == (1, 1, 0, "place", 0.0)
+    assert "phase insert (insert): held element 1 travels 70.000 mm" in bad.message, bad.message
+    assert "insertion_length 10.000 mm" in bad.message
+    assert bad.line().startswith("step 2 (element 1), action 0 place")
+    (rec,) = report.insert_travels
+    assert rec["travel_m"] == pytest.approx(0.07, abs=1e-6) and rec["allowed_m"] == pytest.approx(0.01)
+    # the plan's recorded insertion_length is the one checked: 8 cm allows the 7 cm slide
+    wide = _pair_plan(_timed([whole], names, 1, grasp_T), req).model_copy(update={"insertion_length": 0.08})
+    assert check_plan(wide, net, cell, deformation=False).ok
+    # the planner's own place motions (approach, insert, retreat) pass, the insert within 10 mm (+1 um)
+    report = check_plan(_pair_plan(_timed(place, names, 1, grasp_T), req), net, cell, deformation=False)
+    assert report.ok, [p.line() for p in report.problems]
+    (rec,) = report.insert_travels
+    assert rec["phase"] == "insert" and 0.005 < rec["travel_m"] <= req.insertion_length + 1e-6
+
+
+LIFT = 0.05  # m: the printed line stands this far above the floor, so no tool part meets the floor
+
+
+def _extrusion_line(z: float = LIFT) -> BarNetwork:
     from barcli.model import Support
-    p0, p1 = (0.35, -0.05, 0.0), (0.35, 0.05, 0.0)
+    p0, p1 = (0.35, -0.05, z), (0.35, 0.05, z)
     mat = Material(id="pla", E=3.5e9, G=1.3e9, density=1250.0)
     return BarNetwork(process="extrusion", materials=[mat],
                       nodes=[Node(id=0, point=p0), Node(id=1, point=p1)],
@@ -158,7 +225,9 @@ def test_extrusion_retreat_whose_heater_sweeps_the_printed_element_is_rejected()
     """Printing along +y with the hot-end leant 60 deg back over the printed element: at the end node the
     heater block sits in the element just printed and leaves it within the first centimetre of the
     retreat. The old rule ignored the element there (first configuration and segment); now only the
-    nozzle tip may touch it, so the retreat is refused, the tool against the element among its collisions."""
+    nozzle tip may touch it, so the retreat is refused for the tool against the printed element. The line
+    stands 5 cm above the floor, so nothing else is hit: without the printed element the same retreat
+    is accepted."""
     cell = load_cell("abb_irb120_3_58/extruder")
     net = _extrusion_line()
     with MotionPlanner(cell, net, PlanRequest(process="extrusion")) as mp:
@@ -168,7 +237,7 @@ def test_extrusion_retreat_whose_heater_sweeps_the_printed_element_is_rejected()
         o = ToolOrientation(0, away, 0.0)
         T_end = np.eye(4)
         T_end[:3, :3] = o.rotation()
-        T_end[:3, 3] = (0.35, 0.05, 0.0)
+        T_end[:3, 3] = (0.35, 0.05, LIFT)
         q_end = kin.ik(T_end)[0]
         confs, why = mp.reach.follow(linear_poses(T_end, away * 0.07, 0.01), q_end)
         assert confs is not None, why
@@ -176,19 +245,25 @@ def test_extrusion_retreat_whose_heater_sweeps_the_printed_element_is_rejected()
         assert ph.contact == "nozzle"
         retreat = Motion("extrude", "retreat", confs, extra_obstacles=(0,), contact=Contact(ph.contact, 0))
         why = mp.check_motion(retreat, 0, None, set())
-        # the tool meets the floor there too: that pair fails whatever is built and is named first
-        assert why.startswith("tool vs ") and "configuration 0/" in why, why
-        assert ("tool", "element 0") in mp.collision.world.collisions(confs[0])
+        assert why.startswith("tool vs element 0") and "configuration 0/" in why, why
+        # the tool against the printed element is its only collision: nothing meets the floor
+        assert mp.collision.world.collisions(confs[0]) == [("tool", "element 0")]
+        # the same retreat with the printed element absent is accepted
+        absent = Motion("extrude", "retreat", confs, extra_obstacles=(), contact=Contact(ph.contact, 0))
+        assert mp.check_motion(absent, 0, None, set()) == ""
         # the heater leaves the element within the first segment: the rest of the retreat is clear, which is
         # all the old rule looked at
         rest = Motion("extrude", "retreat", confs[1:], extra_obstacles=(0,), contact=Contact(ph.contact, 0))
         assert mp.check_motion(rest, 0, None, set()) == ""
     # independent measure: the exact world puts the heater's box inside the printed element at the end node
+    # (1.3 mm deep), and no floor pair comes within its 10 mm measuring range
     with CollisionWorld(cell, net, exact=True) as exact:
         exact.set_built([0])
         exact.set_contact(Contact("nozzle", 0))
-        tool = [p for p in exact.distances(q_end) if p.a == "tool" and p.b == "element 0"]
-        assert tool and tool[0].distance < 0
+        pairs = exact.distances(q_end)
+        tool = [p for p in pairs if p.a == "tool" and p.b == "element 0"]
+        assert tool and tool[0].distance < 0 and tool[0].violates
+        assert not [p for p in pairs if "floor" in (p.a, p.b)]
 
 
 def test_plan_made_under_the_old_rule_fails_check_with_step_phase_bodies_and_depth() -> None:

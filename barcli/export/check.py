@@ -16,6 +16,11 @@ steps from 1, as a person does):
   compensated pose we recompute, :func:`compensated_poses`, the extrusion likewise); a phase that traces the element (``Phase.traces``: the extrude motion) runs from
   node to node. Template and phase properties are the processes' declarations
   (:mod:`barcli.export.phases`), never tests of their names;
+- **insertion length**: an action whose phase's contact is ``insert`` (the held bar may touch its
+  joined bars) moves the held bar at most the rule's ``insertion_length`` (the plan's, else the
+  default) + ``INSERT_LENGTH_TOL``: the larger displacement of its two axis ends (our FK x the
+  plan's grasp, at every configuration and along every segment at ``angle_step``) from where they
+  are at the release (the end of the step's last held action), never the plan's own figures;
 - **TCP paths**: a stored ``Action.tcp_path`` is the TCP (our FK) of every point of its trajectory;
 - **collisions** and **clearance**: every configuration and every segment between consecutive ones,
   re-checked at ``resolution`` (default 5 mm of TCP / held-bar travel and 0.5 deg per joint, twice
@@ -59,6 +64,7 @@ POSE_TOL = 1e-3  # m, placed bar / extrusion end against the design
 COMPENSATED_POSE_TOL = 1e-5  # m, placed bar / extrusion end against its recomputed compensated pose
 TCP_PATH_TOL = 1e-6  # m, a stored TCP path point against the FK of its configuration
 FIT_UP_TOL = 1e-9  # m, recorded fit-up gap against the recomputed one
+INSERT_LENGTH_TOL = 1e-6  # m, held-bar travel of an insert phase beyond the rule's insertion_length
 DEFORMED_STATIONS = 81  # displaced axis stations per bar of our deformed collision bodies
 
 
@@ -67,7 +73,7 @@ class Problem:
     """One reason a plan is not sound."""
 
     # sequence | join | limits | velocity | acceleration | timing | grasp | tcp path | collision | clearance
-    # | deformation | fit-up
+    # | deformation | fit-up | insertion
     kind: str
     message: str
     step: Optional[int] = None  # Step.index (0-based); printed 1-based
@@ -105,6 +111,8 @@ class CheckReport:
     min_clearance: Optional[float] = None                   # m, over every step
     min_clearance_step: Optional[int] = None
     contact_rule: dict = field(default_factory=dict)        # the rule checked: clearance, insertion_length, ...
+    # per insert-phase action: step, element, action, phase, travel_m (held bar to its release pose), allowed_m
+    insert_travels: list[dict] = field(default_factory=list)
     max_fit_up_gap: Optional[float] = None                    # m
     max_fit_up_gap_step: Optional[int] = None
     near_robot: list[dict] = field(default_factory=list)     # per step: step, element, max_displacement_near_robot_m, recorded_m
@@ -131,6 +139,7 @@ class CheckReport:
                 "near_robot": self.near_robot,
                 "min_clearance": self.min_clearance, "min_clearance_step": self.min_clearance_step,
                 "clearances": self.clearances, "contact_rule": self.contact_rule,
+                "insert_travels": self.insert_travels,
                 "seconds": self.seconds, "skipped": self.skipped}
 
 
@@ -248,7 +257,7 @@ def compensated_poses(plan: Plan, network: BarNetwork) -> dict[int, np.ndarray]:
     recomputed with our own StructuralModel (:func:`barcli.fea.compensation` onto the partial
     structure before it; extrusion: from the start node its extrude action prints from)."""
     from ..fea import StructuralModel, compensation
-    from .fitup import start_nodes
+    from .fitup import from_node, start_nodes
 
     net = network.in_metres()
     model = StructuralModel.from_network(net)
@@ -259,7 +268,7 @@ def compensated_poses(plan: Plan, network: BarNetwork) -> dict[int, np.ndarray]:
     for step in plan.steps:
         if step.element not in ids or step.element in out:
             continue
-        c = compensation(model, net, built, step.element, plan.process, starts.get(step.element))
+        c = compensation(model, net, built, step.element, from_node=from_node(plan.process), start_node=starts.get(step.element))
         out[step.element] = np.eye(4) if c is None else c.transform
         built.append(step.element)
     return out
@@ -333,6 +342,75 @@ def check_tcp_paths(plan: Plan, kin, configs, problems: list[Problem]) -> None:
             if err[k] > TCP_PATH_TOL:
                 problems.append(Problem("tcp path", f"point {k} is {err[k] * 1000:.3g} mm from the TCP of its "
                                         "configuration", time=float(t[k]), **ctx))
+
+
+def _bar_ends(T: np.ndarray, half: float) -> np.ndarray:
+    """(m, 2, 3) axis end points of bars whose frames (m, 4, 4) have their axis along x, centred."""
+    T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
+    c, x = T[:, :3, 3], T[:, :3, 0]
+    return np.stack([c - half * x, c + half * x], axis=1)
+
+
+def _samples(q: np.ndarray, t: np.ndarray, angle_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """The configurations and times of a trajectory with every segment subdivided so that no joint
+    moves more than ``angle_step`` (rad or m) between samples."""
+    qs, ts = [q[:1]], [t[:1]]
+    for k in range(len(q) - 1):
+        n = max(1, int(math.ceil(float(np.max(np.abs(q[k + 1] - q[k]))) / angle_step - 1e-9)))
+        s = (np.arange(1, n + 1) / n)[:, None]
+        qs.append(q[k] + s * (q[k + 1] - q[k]))
+        ts.append(t[k] + s[:, 0] * (t[k + 1] - t[k]))
+    return np.vstack(qs), np.concatenate(ts)
+
+
+def check_insert_lengths(plan: Plan, network: BarNetwork, kin, configs, problems: list[Problem],
+                         angle_step: float = DEFAULT_ANGLE_STEP) -> list[dict]:
+    """Every action whose declared phase's contact is ``insert`` keeps the held bar within the rule's
+    ``insertion_length`` (+ ``INSERT_LENGTH_TOL``) of its release pose (see the module doc), by our own
+    FK of the plan's configurations and grasp. Returns per insert action: step, element, action,
+    phase, travel_m, allowed_m."""
+    from ..collision import ContactRule
+
+    allowed = ContactRule.of(plan).insertion_length
+    ids = set(network.bar_ids)
+    out: list[dict] = []
+    for step in plan.steps:
+        if step.element not in ids:
+            continue
+        phases = _step_phases(step)
+        inserts = [ai for ai, ph in enumerate(phases) if ph.contact == "insert" and (step.index, ai) in configs]
+        if not inserts:
+            continue
+        held = [ai for ai, a in enumerate(step.actions) if a.attached == step.element and a.grasp is not None
+                and (step.index, ai) in configs]
+        bar = network.bar(step.element)
+        half = 0.5 * float(np.linalg.norm(np.asarray(bar.axis.end, float) - np.asarray(bar.axis.start, float)))
+        for ai in inserts:
+            act = step.actions[ai]
+            ctx = dict(step=step.index, element=step.element, action=ai, template=act.template)
+            phase = phases[ai].name
+            if ai not in held:
+                problems.append(Problem("insertion", f"phase {phase} (insert) holds no bar of the step "
+                                        f"(element {step.element}): nothing to insert", **ctx))
+                continue
+            release = held[-1]
+            q_rel = configs[(step.index, release)][0][-1]
+            G = act.grasp.matrix()
+            ref = _bar_ends(kin.fk(q_rel) @ step.actions[release].grasp.matrix(), half)[0]
+            q, t = configs[(step.index, ai)]
+            qs, ts = _samples(q, t, angle_step)
+            ends = _bar_ends(kin.fk(qs) @ G, half)
+            travel = np.linalg.norm(ends - ref[None], axis=-1).max(axis=1)
+            k = int(np.argmax(travel))
+            out.append({"step": step.index, "element": step.element, "action": ai, "phase": phase,
+                        "travel_m": float(travel[k]), "allowed_m": allowed})
+            if travel[k] > allowed + INSERT_LENGTH_TOL:
+                problems.append(Problem(
+                    "insertion", f"phase {phase} (insert): held element {step.element} travels "
+                    f"{travel[k] * 1000:.3f} mm to its release pose (axis end points), more than insertion_length "
+                    f"{allowed * 1000:.3f} mm (+{INSERT_LENGTH_TOL * 1000:.0e} mm); only the last insertion_length "
+                    "of the place approach may touch the joined bars", time=float(ts[k]), **ctx))
+    return out
 
 
 def _check_extrude(network, step, ai, act, kin, q, t, problems, C: Optional[np.ndarray] = None) -> None:
@@ -582,7 +660,7 @@ def check_deformation(plan: Plan, network: BarNetwork, tolerance: float, report:
 def check_fit_up(plan: Plan, network: BarNetwork, report: CheckReport) -> None:
     """Recompute every step's fit-up gap with our own StructuralModel and compare with the recorded one."""
     from ..fea import StructuralModel, fit_up
-    from .fitup import start_nodes
+    from .fitup import from_node, start_nodes
 
     net = network.in_metres()
     model = StructuralModel.from_network(net)
@@ -592,7 +670,7 @@ def check_fit_up(plan: Plan, network: BarNetwork, report: CheckReport) -> None:
     for step in plan.steps:
         if step.element not in ids or step.element in built:
             continue
-        f = fit_up(model, net, built, step.element, plan.process, starts.get(step.element))
+        f = fit_up(model, net, built, step.element, from_node=from_node(plan.process), start_node=starts.get(step.element))
         built.append(step.element)
         gap = None if f is None else f.gap
         report.fit_up_gaps.append({"step": step.index, "element": step.element, "fit_up_gap_m": gap,
@@ -656,6 +734,8 @@ def check_plan(plan: Plan, network: BarNetwork, cell: RobotCell, tolerance: Opti
         placements = compensated_poses(plan, network) if plan.compensate_deflection else None
         check_grasps(plan, network, kin, configs, report.problems, placements)
         check_tcp_paths(plan, kin, configs, report.problems)
+        report.insert_travels = check_insert_lengths(plan, network, kin, configs, report.problems,
+                                                     angle_step if angle_step else DEFAULT_ANGLE_STEP)
         if collisions:
             res, ang = finer_than_planner(plan, resolution, angle_step)
             check_collisions(plan, network, cell, kin, configs, report, res, ang, progress)
