@@ -84,3 +84,29 @@ def test_plan_records_content_hashes_of_its_inputs(repo_root, arch, no_motion_pl
     assert no_motion_plan.cell_sha256 == api.cell_hash(api.load_cell(CELL))
     moved = arch.model_copy(update={"name": arch.name + "-variant"})
     assert content_hash(moved) != no_motion_plan.design_sha256
+
+
+def test_readme_python_example_runs_and_gives_a_sound_plan(repo_root, tmp_path, monkeypatch):
+    """The README's five-line library example, run as written from the checkout: a solved plan of
+    every bar, which ``api.check`` calls sound, and RAPID modules on disk."""
+    import contextlib
+    import io
+    import re
+
+    text = (repo_root / "README.md").read_text()
+    block = re.search(r"```python\n(from barcli import api\n.*?)```", text, re.S)
+    assert block, "README has no ```python block starting 'from barcli import api'"
+    code = block.group(1)
+    assert len(code.strip().splitlines()) <= 5
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "examples").symlink_to(repo_root / "examples")
+    scope: dict = {}
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README.md", "exec"), scope)
+    plan, report = scope["plan"], scope["report"]
+    assert plan.status == "solved"
+    assert sorted(s.element for s in plan.steps) == sorted(scope["design"].bar_ids)
+    assert report.ok and report.segments_checked > 0
+    assert out.getvalue().startswith("solved [")
+    assert list((tmp_path / "out" / "rapid").glob("*.mod"))
