@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence, Union
 
@@ -28,7 +29,7 @@ CellLike = Union[RobotCell, PathLike, dict]
 RequestLike = Union[PlanRequest, PathLike, dict, None]
 
 __all__ = ["load_design", "load_cell", "load_request", "load_plan", "plan", "check", "analyze",
-           "export_rapid", "cell_hash", "plan_reference", "cell_reference", "rebase_plan", "plan_cell",
+           "analyze_sequence", "SequenceAnalysis", "structural_model", "export_rapid", "cell_hash", "plan_reference", "cell_reference", "rebase_plan", "plan_cell",
            "plan_design", "matching_cells", "process_tool_findings"]
 
 
@@ -307,7 +308,7 @@ def plan(design: DesignLike, cell: CellLike, request: RequestLike = None,
     each step's ``fit_up_gap`` (m, :mod:`barcli.fea.fitup`) and ``max_displacement_near_robot``
     (m, :mod:`barcli.export.nearby`).
     """
-    from .export.fitup import record_fit_up
+    from .export.fitup import from_node, record_fit_up
     from .fea import StructuralModel
     from .model import content_hash
     from .motion import MotionPlanner
@@ -331,7 +332,7 @@ def plan(design: DesignLike, cell: CellLike, request: RequestLike = None,
     if req.compensate_deflection:
         from .fea import Compensations
 
-        placement = Compensations(structure, network, req.process)
+        placement = Compensations(structure, network, from_node=from_node(req.process))
     with MotionPlanner(robot_cell, network, req, seed=req.seed, structure=structure, placement=placement) as motion:
         result = plan_construction(network, req, structure, motion=motion, progress=progress,
                                    should_stop=should_stop, design_name=design_name, cell_name=cell_name)
@@ -373,21 +374,68 @@ def check(plan: Union[Plan, PathLike, dict], design: Optional[DesignLike] = None
                       resolution=resolution, angle_step=angle_step, collisions=collisions)
 
 
-def analyze(design: DesignLike, elements: Optional[Sequence[int]] = None, connectors: str = "both"):
-    """Self-weight deformation of the structure made of ``elements`` (default: all bars).
-
-    Returns a :class:`barcli.fea.model.FEAResult` (``max_displacement`` m, ``node``,
-    ``element``, ``feasible``, ``reason``, ``displacements`` per mesh node).
-    """
+def structural_model(design: DesignLike, connectors: str = "both"):
+    """The :class:`barcli.fea.StructuralModel` of a design (what :func:`analyze` and :func:`analyze_sequence`
+    solve; give it to them as ``model`` to reuse it). ``connectors``: "both" (a joint's connector exists
+    once both its bars are built) or "either". An unusable design raises StructureError."""
     from .fea import StructuralModel
 
-    net = load_design(design, validate=False)
-    ids = list(elements) if elements is not None else list(net.bar_ids)
+    return StructuralModel.from_network(load_design(design, validate=False), connectors=connectors)
+
+
+def _known_ids(net: BarNetwork, ids: Sequence[int], where: str) -> None:
     unknown = sorted(set(ids) - set(net.bar_ids))
     if unknown:
         raise InputError(f"no bar {unknown[0]} in the design (bars: {min(net.bar_ids)}..{max(net.bar_ids)})",
-                         where="elements")
-    return StructuralModel.from_network(net, connectors=connectors).analyze(ids)
+                         where=where)
+
+
+def analyze(design: DesignLike, elements: Optional[Sequence[int]] = None, connectors: str = "both",
+            model: Any = None):
+    """Self-weight deformation of the structure made of ``elements`` (default: all bars).
+
+    Returns a :class:`barcli.fea.model.FEAResult` (``max_displacement`` m, ``node``,
+    ``element``, ``feasible``, ``reason``, ``displacements`` per mesh node). ``model``: the design's
+    :func:`structural_model` to reuse (default: a new one with ``connectors``).
+    """
+    net = load_design(design, validate=False)
+    ids = list(elements) if elements is not None else list(net.bar_ids)
+    _known_ids(net, ids, "elements")
+    return (model if model is not None else structural_model(net, connectors)).analyze(ids)
+
+
+@dataclass(frozen=True)
+class SequenceAnalysis:
+    """A construction sequence analysed step by step: ``steps[k]`` the self-weight deformation
+    (:class:`barcli.fea.model.FEAResult`) once its first k + 1 elements stand, ``fit_ups[k]`` the fit-up
+    (:class:`barcli.fea.FitUp`, None where the structure before it is infeasible) of element k placed
+    onto the first k."""
+
+    sequence: list
+    steps: list
+    fit_ups: list
+
+
+def analyze_sequence(design: DesignLike, plan: Union[Plan, PathLike, dict], connectors: str = "both",
+                     model: Any = None) -> SequenceAnalysis:
+    """Deformation after every step of the plan's sequence and the fit-up of every step.
+
+    The fit-up follows the plan's process as it declares itself (``Process.from_node``: an element
+    built from a node, extrusion, from the node its traced phase starts at). ``model``: the design's
+    :func:`structural_model` to reuse (default: a new one with ``connectors``).
+    """
+    from .export.fitup import from_node, start_nodes
+    from .fea import fit_up_history
+
+    net = load_design(design, validate=False)
+    p = load_plan(plan)
+    seq = [int(b) for b in p.sequence]
+    _known_ids(net, seq, "sequence")
+    if len(set(seq)) != len(seq):
+        raise InputError("the plan's sequence names a bar twice", where="sequence")
+    model = model if model is not None else structural_model(net, connectors)
+    fits = fit_up_history(model, net, seq, from_node=from_node(p.process), start_nodes=start_nodes(p))
+    return SequenceAnalysis(sequence=seq, steps=model.history(seq), fit_ups=fits)
 
 
 def export_rapid(plan: Union[Plan, PathLike, dict], out_dir: PathLike, cell: Optional[CellLike] = None,

@@ -158,7 +158,7 @@ def test_extrusion_compensated_print_starts_at_the_displaced_start_node():
         "supports": [{"bar": 0, "point": tuple(pts[0])}],
     })
     model = StructuralModel.from_network(net)
-    comp = Compensations(model, net, "extrusion")
+    comp = Compensations(model, net, from_node=True)
     u1 = model.deformed([0]).node_displacement(1)
     assert np.linalg.norm(u1) > 2e-4                                  # the soft cantilever's free end sags
     np.testing.assert_allclose(comp(1, {0}, 1)[:3, 3], u1, atol=1e-15)

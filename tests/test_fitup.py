@@ -165,14 +165,14 @@ def extrusion_cantilever() -> BarNetwork:
 def test_extrusion_fit_up_is_the_start_node_displacement():
     net = extrusion_cantilever()
     model = StructuralModel.from_network(net)
-    first, second = fit_up_history(model, net, [0, 1], "extrusion", {0: 0, 1: 1})
+    first, second = fit_up_history(model, net, [0, 1], from_node=True, start_nodes={0: 0, 1: 1})
     assert first.gap == 0.0 and first.node == 0             # printed from the support, which does not move
     assert second.node == 1 and second.gap == pytest.approx(TIP, rel=1e-6)
     assert second.gap == pytest.approx(pynite_cantilever_tip(), rel=1e-6)
     # printed from its free end (node 2, which nothing built has): nothing to fit to
-    assert fit_up(model, net, [0], 1, "extrusion", start_node=2).gap == 0.0
+    assert fit_up(model, net, [0], 1, from_node=True, start_node=2).gap == 0.0
     # no recorded direction: the worse of its two nodes
-    assert fit_up(model, net, [0], 1, "extrusion").gap == pytest.approx(TIP, rel=1e-6)
+    assert fit_up(model, net, [0], 1, from_node=True).gap == pytest.approx(TIP, rel=1e-6)
 
 
 # -- plans: recorded by barcli plan, recomputed by barcli check and analyze -------------------------
@@ -321,7 +321,7 @@ def test_compensation_moves_the_bar_at_the_cantilever_tip_down_by_the_tip_deflec
     assert c.shift == pytest.approx(TIP, rel=1e-6) and c.residual < 1e-15
     assert compensation(model, net, [], 0).shift == 0.0                          # nothing built: design pose
     ext = extrusion_cantilever()
-    c = compensation(StructuralModel.from_network(ext), ext, [0], 1, "extrusion", start_node=1)
+    c = compensation(StructuralModel.from_network(ext), ext, [0], 1, from_node=True, start_node=1)
     np.testing.assert_allclose(c.transform[:3, 3], (0, 0, -TIP), rtol=0, atol=1e-6 * TIP)
 
 

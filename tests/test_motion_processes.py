@@ -38,6 +38,20 @@ def test_built_in_processes():
     assert TEMPLATES["place"].phase("retreat").may_touch == ("element at release",)
 
 
+
+def test_built_in_traits_are_what_the_processes_declare():
+    """The layers below motion (validate, fea callers) read a process's declarations as plain data
+    (``barcli.model.names``); the built-in entries, there before motion is imported, are the declared ones."""
+    from barcli.model.names import BUILTIN_TRAITS, process_traits, tool_traits
+
+    for name, traits in BUILTIN_TRAITS.items():
+        assert PROCESSES[name].traits == traits == process_traits(name)
+    assert PROCESSES["extrusion"].nozzle and PROCESSES["extrusion"].from_node and not PROCESSES["extrusion"].jaws
+    assert PROCESSES["assembly"].jaws and not (PROCESSES["assembly"].nozzle or PROCESSES["assembly"].from_node)
+    assert tool_traits("gripper").jaws and tool_traits("extruder").nozzle and not tool_traits("suction").jaws
+    assert process_traits(None) == process_traits("welding") == process_traits("")
+
+
 def test_a_skeleton_must_name_registered_templates():
     with pytest.raises(ValueError, match="unregistered templates: glue"):
         register_process(Process("gluing", ("transit", "glue"), "gripper", lambda *a: iter(())))

@@ -106,7 +106,7 @@ def _row(res, tol: float) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..fea import StructuralModel
+    from .. import api
 
     if not (0 < args.tolerance < float("inf")):
         raise InputError(f"expected a length in metres > 0, got {args.tolerance:g}", where="--tolerance")
@@ -116,18 +116,16 @@ def run(args: argparse.Namespace) -> int:
     _warn_units(net, args.design)
     known = set(net.bar_ids)
     try:
-        model = StructuralModel.from_network(net, connectors=args.connectors)
+        model = api.structural_model(net, connectors=args.connectors)
     except StructureError as e:
         raise StructureError(e.message, where=f"{args.design}: {e.where}" if e.where else args.design) from None
     tol = args.tolerance
     if args.sequence:
-        from ..export.fitup import start_nodes
-        from ..fea import fit_up_history
-
         seq, plan = _load_sequence(args.sequence, known)
-        fits = fit_up_history(model, net, seq, plan.process, start_nodes(plan))
+        analysis = api.analyze_sequence(net, plan, connectors=args.connectors, model=model)
+        fits = analysis.fit_ups
         steps = []
-        for k, res in enumerate(model.history(seq)):
+        for k, res in enumerate(analysis.steps):
             row = _row(res, tol)
             row["max_element"] = row.pop("element")   # bar where the maximum occurs
             row["fit_up_gap_m"] = fits[k].gap if fits[k] is not None else None   # m, at placement
@@ -167,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"infeasible after step(s) {', '.join(map(str, bad))}; first: {first['reason']}")
         return 0 if ok else 1
     ids = _parse_ids(args.elements, known) if args.elements else sorted(known)
-    res = model.analyze(ids)
+    res = api.analyze(net, ids, connectors=args.connectors, model=model)
     row = _row(res, tol)
     out = {"design": args.design, "elements": ids if args.elements else "all", "n_elements": len(ids),
            "tolerance_m": tol, "connectors": args.connectors, **row}

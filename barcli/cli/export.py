@@ -180,7 +180,6 @@ def run_rapid(args: argparse.Namespace) -> int:
     import re
 
     from ..errors import ExportError
-    from ..export.rapid import RapidOptions, write_rapid
     from .. import api
     from ..export.rapid_parse import compare_with_plan, read_program
 
@@ -191,10 +190,10 @@ def run_rapid(args: argparse.Namespace) -> int:
     force = any(getattr(args, k) is not None for k in ("speed_factor", "linear_speed", "extrusion_speed", "request"))
     timed, retimed = _timed(plan, cell, request, force=force)
     name = re.sub(r"[^A-Za-z0-9_]+", "_", (plan.design or "plan").rsplit("/", 1)[-1].removesuffix(".json"))[:40]
-    options = RapidOptions(controller=args.controller, program_dir=args.program_dir or f"HOME:/barcli/{name}/",
-                           elements_per_module=args.elements_per_module, dwell=request.dwell,
-                           confirm_each_element=request.confirm_each_element, signal=args.signal)
-    paths = write_rapid(timed, cell, args.output, options)
+    paths = api.export_rapid(timed, args.output, cell, request, controller=args.controller,
+                             program_dir=args.program_dir or f"HOME:/barcli/{name}/",
+                             elements_per_module=args.elements_per_module, dwell=request.dwell,
+                             confirm_each_element=request.confirm_each_element, signal=args.signal)
     back = compare_with_plan(read_program(args.output), timed, cell.track.joint_name if cell.track else None)
     if not back.within():
         raise ExportError(f"RAPID read back differs from the plan: {back.max_robot_deg:.2g} deg, "

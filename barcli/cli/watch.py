@@ -45,7 +45,7 @@ def replan_once(design: Path, cell, request_path: str | None, output: Path, time
     """Validate + no-motion plan of the design as it is now; writes ``output``; returns a status line.
 
     ``cell_ref``: the ``--cell`` argument, recorded in the plan (``barcli.api.cell_reference``)."""
-    from ..model import FailureReport, Plan, PlanRequest, load_document, save_document
+    from ..model import FailureReport, Plan, load_document, save_document
     from ..validate import validate_network
     from .. import api
 
@@ -55,8 +55,8 @@ def replan_once(design: Path, cell, request_path: str | None, output: Path, time
         errors = [f for f in validate_network(network) if f.severity == "error"]
         if errors:
             raise BarcliError("; ".join(f"{f.path}: {f.message}" for f in errors[:5]))
-        req = load_document(request_path, "PlanRequest") if request_path else PlanRequest(
-            process=network.process or "assembly")
+        # no request file: the design's process, else the request's default
+        req = load_document(request_path, "PlanRequest") if request_path else api.load_request(None, network)
         req = req.model_copy(update={"motion": False, "time_limit": time_limit})
         plan = api.plan(network, cell, req, design_name=api.plan_reference(design, output),
                         cell_name=api.cell_reference(cell_ref, output) if cell_ref else cell.name)

@@ -8,6 +8,15 @@ from ..model import BarNetwork, Plan
 from .phases import action_phase
 
 
+def from_node(process: Optional[str]) -> bool:
+    """Does the registered ``process`` build its elements from a node (``Process.from_node``: a phase traces
+    the element, extrusion)? Then fit-up and compensation start from that node (``barcli.fea.fitup``)."""
+    from ..motion import PROCESSES
+
+    declared = PROCESSES.get(process or "")
+    return declared is not None and declared.from_node
+
+
 def start_nodes(plan: Plan) -> dict[int, int]:
     """Element -> the design node it is printed from: ``direction[0]`` of its first action in a phase that
     traces the element (``Phase.traces``: extrusion)."""
@@ -28,7 +37,8 @@ def fit_up_gaps(plan: Plan, network: BarNetwork, model=None) -> list[Optional[fl
     from ..fea import StructuralModel, fit_up_history
 
     model = model if model is not None else StructuralModel.from_network(network)
-    hist = fit_up_history(model, network, [s.element for s in plan.steps], plan.process, start_nodes(plan))
+    hist = fit_up_history(model, network, [s.element for s in plan.steps], from_node=from_node(plan.process),
+                          start_nodes=start_nodes(plan))
     return [None if f is None else f.gap for f in hist]
 
 

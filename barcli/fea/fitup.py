@@ -8,8 +8,10 @@ under its own weight, so the points it must meet are no longer where the design 
   expects it) and where the FEA of the partial structure *before* the bar puts it. The design's
   own offset across a joint (the two axis points of a tangent joint are two radii apart) is not
   part of the gap;
-- extrusion: the translation of the element's start node (the node it is printed from, the
-  plan's extrude action ``direction[0]``); without a recorded direction, the larger of its two nodes.
+- extrusion (``from_node``: the element is built from a node, as a process whose phase traces the
+  element declares, ``barcli.motion.processes.Process.from_node``): the translation of the element's
+  start node (the node it is printed from, the plan's extrude action ``direction[0]``); without a
+  recorded direction, the larger of its two nodes.
 
 An element that touches nothing built (it stands on the ground, or starts from a node no built
 element has) has gap 0: the ground does not move. Supports are rigid, so a bar's support point
@@ -23,7 +25,7 @@ structure actually is.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Iterable, Literal, Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -46,23 +48,14 @@ class FitUp:
     point: Optional[tuple[float, float, float]] = None  # m, design position of that contact point / node
 
 
-def _joints_by_bar(network: "BarNetwork") -> dict[int, list[tuple[int, int, int]]]:
-    """bar id -> [(joint index, neighbour bar id, side of the neighbour's contact point)]."""
-    out: dict[int, list[tuple[int, int, int]]] = {}
-    for j, jt in enumerate(network.joints):
-        a, b = jt.bars
-        out.setdefault(a, []).append((j, b, 1))
-        out.setdefault(b, []).append((j, a, 0))
-    return out
-
-
-def fit_up(model: "StructuralModel", network: "BarNetwork", built: Iterable[int], element: int,
-           process: Literal["assembly", "extrusion"] = "assembly", start_node: Optional[int] = None,
-           _joints: Optional[dict] = None) -> Optional[FitUp]:
+def fit_up(model: "StructuralModel", network: "BarNetwork", built: Iterable[int], element: int, *,
+           from_node: bool = False, start_node: Optional[int] = None) -> Optional[FitUp]:
     """Fit-up of ``element`` placed onto the partial structure ``built`` (bar ids, without the element).
 
-    ``start_node`` (extrusion): the design node the element is printed from. Returns None when the
-    partial structure before the element is infeasible (floating or a mechanism: no deformed shape).
+    ``from_node``: the element is built from a node (extrusion): its gap is that node's displacement,
+    not its joints'; ``start_node``: the design node it is built from (None: the larger of its two).
+    Returns None when the partial structure before the element is infeasible (floating or a mechanism:
+    no deformed shape).
     """
     net = network.in_metres()
     built = [int(b) for b in built if int(b) != int(element)]
@@ -70,7 +63,7 @@ def fit_up(model: "StructuralModel", network: "BarNetwork", built: Iterable[int]
         shape = model.deformed(built)
     except StructureError:
         return None
-    if process == "extrusion":
+    if from_node:
         bar = net.bar(int(element))
         nodes = [int(start_node)] if start_node is not None else list(bar.nodes or ())
         best = FitUp(element=int(element), gap=0.0)
@@ -82,27 +75,32 @@ def fit_up(model: "StructuralModel", network: "BarNetwork", built: Iterable[int]
                 best = FitUp(element=int(element), gap=g, node=nid,
                              point=tuple(float(c) for c in points[nid]) if nid in points else None)
         return best
-    joints = _joints if _joints is not None else _joints_by_bar(net)
     best = FitUp(element=int(element), gap=0.0)
-    for j, other, side in joints.get(int(element), []):
+    best_joint = None
+    for jt, side, other in net.joints_of(int(element)):
         if other not in shape.bars:
             continue
-        p = np.asarray(net.joints[j].points[side], float)
+        p = np.asarray(jt.points[1 - side], float)  # the neighbour's contact point
         g = float(np.linalg.norm(shape.displacement(other, p, "hermite")))
-        if best.joint is None or g > best.gap:
-            best = FitUp(element=int(element), gap=g, neighbour=other, joint=j, point=tuple(float(c) for c in p))
+        if best_joint is None or g > best.gap:
+            best_joint = jt
+            best = FitUp(element=int(element), gap=g, neighbour=other, point=tuple(float(c) for c in p))
+    if best_joint is not None:  # its index in ``network.joints``
+        j = next(k for k, jt in enumerate(net.joints) if jt is best_joint)
+        best = FitUp(element=best.element, gap=best.gap, neighbour=best.neighbour, joint=j, point=best.point)
     return best
 
 
-def fit_up_history(model: "StructuralModel", network: "BarNetwork", sequence: Sequence[int],
-                   process: Literal["assembly", "extrusion"] = "assembly",
-                   start_nodes: Optional[Mapping[int, int]] = None) -> list[Optional[FitUp]]:
-    """Fit-up of every step of a construction sequence (bar ids); ``start_nodes``: element -> start node."""
+def fit_up_history(model: "StructuralModel", network: "BarNetwork", sequence: Sequence[int], *,
+                   from_node: bool = False, start_nodes: Optional[Mapping[int, int]] = None
+                   ) -> list[Optional[FitUp]]:
+    """Fit-up of every step of a construction sequence (bar ids); ``from_node`` as in :func:`fit_up`,
+    ``start_nodes``: element -> start node."""
     net = network.in_metres()
-    joints = _joints_by_bar(net)
     seq = [int(b) for b in sequence]
     starts = dict(start_nodes or {})
-    return [fit_up(model, net, seq[:k], e, process, starts.get(e), _joints=joints) for k, e in enumerate(seq)]
+    return [fit_up(model, net, seq[:k], e, from_node=from_node, start_node=starts.get(e))
+            for k, e in enumerate(seq)]
 
 
 def rigid_fit(points, targets) -> tuple[np.ndarray, float]:
@@ -165,15 +163,14 @@ class Compensation:
     shift: float              # m, how far the element's axis ends move (max of the two)
 
 
-def compensation(model: "StructuralModel", network: "BarNetwork", built: Iterable[int], element: int,
-                 process: Literal["assembly", "extrusion"] = "assembly",
-                 start_node: Optional[int] = None) -> Optional[Compensation]:
+def compensation(model: "StructuralModel", network: "BarNetwork", built: Iterable[int], element: int, *,
+                 from_node: bool = False, start_node: Optional[int] = None) -> Optional[Compensation]:
     """The rigid least-squares fit of ``element`` onto the displaced contacts of the partial structure ``built``.
 
     Assembly: each of the element's own contact points with a built neighbour is to move as that
-    neighbour's contact point moved (so the joint's design offset is kept); extrusion: the element is
-    translated so it starts at its displaced start node (``start_node``, else its first node). None
-    when the partial structure before it is infeasible.
+    neighbour's contact point moved (so the joint's design offset is kept); ``from_node`` (extrusion:
+    the element is built from a node): the element is translated so it starts at its displaced start
+    node (``start_node``, else its first node). None when the partial structure before it is infeasible.
     """
     net = network.in_metres()
     e = int(element)
@@ -183,7 +180,7 @@ def compensation(model: "StructuralModel", network: "BarNetwork", built: Iterabl
     except StructureError:
         return None
     bar = net.bar(e)
-    if process == "extrusion":
+    if from_node:
         nid = start_node if start_node is not None else (bar.nodes[0] if bar.nodes else None)
         u = shape.node_displacement(nid) if nid is not None else None
         T = np.eye(4)
@@ -191,11 +188,10 @@ def compensation(model: "StructuralModel", network: "BarNetwork", built: Iterabl
             T[:3, 3] = u
         return Compensation(element=e, transform=T, residual=0.0, shift=float(np.linalg.norm(T[:3, 3])))
     own, target = [], []
-    for j, other, side in _joints_by_bar(net).get(e, []):
+    for jt, side, other in net.joints_of(e):
         if other in shape.bars:
-            jt = net.joints[j]
-            u = shape.displacement(other, jt.points[side])
-            own.append(np.asarray(jt.points[1 - side], float))
+            u = shape.displacement(other, jt.points[1 - side])  # as the neighbour's contact point moved
+            own.append(np.asarray(jt.points[side], float))
             target.append(own[-1] + u)
     T, res = rigid_fit(own, target)
     ends = np.array([bar.axis.start, bar.axis.end], float)
@@ -206,13 +202,13 @@ def compensation(model: "StructuralModel", network: "BarNetwork", built: Iterabl
 class Compensations:
     """``placement(element, built, start_node=None)`` -> 4x4: the compensated pose of an element placed
     onto the partial structure ``built`` as a rigid motion of its design pose (identity when the
-    structure before it is infeasible or it touches nothing built); cached per (element, built, start)."""
+    structure before it is infeasible or it touches nothing built); cached per (element, built, start).
+    ``from_node``: the elements are built from a node (extrusion; see :func:`compensation`)."""
 
-    def __init__(self, model: "StructuralModel", network: "BarNetwork",
-                 process: Literal["assembly", "extrusion"] = "assembly") -> None:
+    def __init__(self, model: "StructuralModel", network: "BarNetwork", *, from_node: bool = False) -> None:
         self.model = model
         self.network = network.in_metres()
-        self.process = process
+        self.from_node = from_node
         self._cache: dict[tuple, np.ndarray] = {}
 
     def __call__(self, element: int, built: Iterable[int], start_node: Optional[int] = None) -> np.ndarray:
@@ -220,7 +216,7 @@ class Compensations:
                None if start_node is None else int(start_node))
         T = self._cache.get(key)
         if T is None:
-            c = compensation(self.model, self.network, key[1], key[0], self.process, key[2])
+            c = compensation(self.model, self.network, key[1], key[0], from_node=self.from_node, start_node=key[2])
             T = np.eye(4) if c is None else c.transform
             if len(self._cache) > 50000:
                 self._cache.clear()

@@ -35,7 +35,7 @@ class Constructability(Protocol):
 
     def contact_conflicts(self) -> dict[int, str]:
         """Elements no construction order can place under the contact rule (the design itself puts them
-        closer than ``clearance`` to a bar they are not joined to), each with why; optional (default none)."""
+        closer than ``clearance`` to a bar they are not joined to), each with why ({} when none)."""
         ...
 
     def failure_reason(self, element: int) -> str:

@@ -118,8 +118,8 @@ class MotionPlanner:
             rule = self.world.rule
             out: dict[int, list[str]] = {}
             scale = rule.clearance / self.world.inflate if self.world.inflate > 0 else 1.0
-            # extrusion: filaments crossing closer than their radii fuse there, touching by design
-            skip = crossing_contacts(self.network) if self.request.process == "extrusion" else ()
+            # a nozzle process (extrusion): filaments crossing closer than their radii fuse there, touching by design
+            skip = crossing_contacts(self.network) if self.process.nozzle else ()
             for a, b, gap in self.world.design_conflicts(skip):
                 why = (f"elements {a} and {b} are {gap * 1000:.3f} mm apart in the design and not joined: the one "
                        f"placed second cannot keep the clearance {rule.clearance * 1000:.3f} mm (the planner keeps "

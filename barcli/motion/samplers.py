@@ -16,6 +16,7 @@ import numpy as np
 
 from ..collision import PLANNER_MARGIN
 from ..model import BarNetwork, PlanRequest, Tool
+from ..model.names import tool_traits
 from .approach import ApproachCandidates, ApproachPath, approach_candidates, rank_approaches
 from .extrude import OrientationSampler, ToolOrientation
 from .grasps import Grasp, jaw_half_width, sample_grasps
@@ -26,14 +27,15 @@ POSED_APPROACHES = 256  # filtered approach lists kept for posed (deformed) neig
 class Samplers:
     """Grasps (per element) and approach paths (per element and built neighbours) of ``network``.
 
-    ``tool``: the cell's tool; a gripper's jaw width keeps grasps clear of contacts.
+    ``tool``: the cell's tool; when a process declares its kind grips with ``jaws`` (a gripper), the jaw
+    width keeps grasps clear of contacts.
     """
 
     def __init__(self, network: BarNetwork, request: PlanRequest, tool: Tool) -> None:
         self.network = network
         self.request = request
         self.neighbours: dict[int, set[int]] = network.neighbours()
-        self.jaw = jaw_half_width(tool) if tool.kind == "gripper" else 0.0
+        self.jaw = jaw_half_width(tool) if tool_traits(tool.kind).jaws else 0.0
         self.tool = tool
         self._orientations: dict = {}  # floor height -> OrientationSampler
         self._grasps: dict[int, list[Grasp]] = {}

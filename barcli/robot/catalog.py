@@ -23,9 +23,6 @@ from typing import Optional
 from ..errors import BarcliError, InputError
 from ..model import Mesh, RobotCell, load_document, parse_document, read_json
 
-TOOL_KINDS = ("gripper", "extruder")
-
-
 class CatalogError(BarcliError):
     """The robot catalog folder is missing or holds no cell: barcli is installed without it (exit 1)."""
 

@@ -96,7 +96,7 @@ def find_construction(network: BarNetwork, request: PlanRequest, structure: Stru
     t_start = time.perf_counter()
     elements = frozenset(request.elements if request.elements is not None else network.bar_ids)
     checker = StructureChecker(structure, request.tolerance)
-    conflicts = getattr(motion, "contact_conflicts", dict)() if motion is not None else {}
+    conflicts = motion.contact_conflicts() if motion is not None else {}
     pairs = {e: why for e, why in conflicts.items() if e in elements}
     if pairs:  # no order can place these: say so before any search
         search = RegressionSearch(elements, checker.verdict, lambda e, b: None, lambda c, s: 0.0)

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..model import Finding, RobotCell
 from ..model.cell import Box, Cylinder, Mesh
+from ..model.names import tool_traits
 from .findings import _Findings, _mm
 from .limits import _CELL_MM_HINT, MAX_COORD, MAX_LENGTH, MIN_RADIUS
 
@@ -191,9 +192,10 @@ def _check_tool(out: _Findings, cell: RobotCell, root: str, base_dir: Optional[P
 
 
 def _check_nozzle_tip(out: _Findings, cell: RobotCell, root: str) -> None:
-    """An extruder with collision shapes names its nozzle tip, the only part the contact rule lets touch."""
+    """An extruder (a tool kind whose process makes ``nozzle`` contacts) with collision shapes names its
+    nozzle tip, the only part the contact rule lets touch."""
     tool = cell.tool
-    if tool.kind == "extruder" and tool.collision and tool.nozzle_tip is None:
+    if tool_traits(tool.kind).nozzle and tool.collision and tool.nozzle_tip is None:
         out.warn(f"{root}.tool.nozzle_tip", "this extruder names no nozzle tip among its collision shapes, so no "
                  "part of it may touch the element it prints or the elements at its node; give the name of the "
                  "tip's shape (the catalog extruders: \"tip\").", "tool-nozzle-tip")

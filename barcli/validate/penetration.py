@@ -11,6 +11,7 @@ import numpy as np
 
 from ..model import segment_segment_distances
 from ..model.crossings import close_pairs as candidate_pairs
+from ..model.names import process_traits
 from .design import DesignView
 from .findings import _mm
 from .limits import PENETRATION_TOL, PENETRATION_TOL_FRACTION
@@ -27,8 +28,8 @@ def check_penetration(d: DesignView) -> None:
     tangent/glue/weld pairs must not overlap deeper than the tolerance. Pairs without a joint:
     a crossing in the middle of both bars is an error; a bar end grazing another bar (its axis
     end stays outside the other's solid) or two bar ends meeting is a warning (odd but plannable).
-    For extrusion a crossing (or an end printed into another filament) is a warning: the
-    filaments fuse there (the collision rule's ``crossing_contacts`` treats them as touching at the crossing).
+    For extrusion (a process whose phases make ``nozzle`` contacts: ``ProcessTraits.nozzle``) a crossing
+    (or an end printed into another filament) is a warning: the filaments fuse there (the collision rule's ``crossing_contacts`` treats them as touching at the crossing).
     """
     net, bars, P, Q, R, idx, joined = d.net, d.net.bars, d.P, d.Q, d.R, d.idx, d.joined
     n = len(bars)
@@ -96,14 +97,14 @@ def _unjoined_overlap(d: DesignView, a: int, b: int, dd: float, ss: float, tt: f
             d.out.warn(path, f"the end of bar {end_id} grazes bar {side_id} by {_mm(pp)} (axes {_mm(dd)} "
                        f"apart, radii sum {_mm(R[a] + R[b])}) and no joint joins them; trim bar {end_id} or "
                        "join the two.", "bars-end-overlap")
-        elif d.net.process == "extrusion":
+        elif process_traits(d.net.process).nozzle:
             _fused(d, path, end_id, side_id, dd, pp, R[a] + R[b])
         else:
             fix = (f"if they should meet, split bar {side_id} with a node there and join them; otherwise "
                    f"shorten or move bar {end_id}" if d.net.nodes else f"shorten or move bar {end_id}")
             d.out.error(path, f"the end of bar {end_id} sticks {_mm(R[side_bar] - dd)} into bar {side_id} "
                         f"(axes {_mm(dd)} apart) and no joint joins them; {fix}.", "bars-penetrate")
-    elif d.net.process == "extrusion":
+    elif process_traits(d.net.process).nozzle:
         _fused(d, path, ia, ib, dd, pp, R[a] + R[b])
     else:
         d.out.error(path, f"bars {ia} and {ib} cross through each other: their axes are {_mm(dd)} apart, "

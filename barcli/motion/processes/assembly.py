@@ -281,4 +281,4 @@ def candidates(ctx: ProcessContext, element: int, built: frozenset, full_motion:
 
 
 ASSEMBLY = register_process(Process("assembly", ("transit", "pick", "transfer", "place"), "gripper", candidates,
-                                    templates=(PICK, PLACE)))
+                                    templates=(PICK, PLACE), jaws=True))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Callable, Generator, Optional
 
 from ...errors import PlanningError
-from ...model.names import PROCESS_NAMES, TOOL_KINDS
+from ...model.names import PROCESS_NAMES, TOOL_KINDS, ProcessTraits, register_process_traits
 from ...model.request import PlanRequest
 from ..context import ProcessContext
 from ..element_plan import Candidate
@@ -29,7 +29,9 @@ class Process:
 
     ``skeleton``: template names per element, in order (Huang et al.'s plan skeleton);
     ``templates``: the templates it declares (registered with it; shared ones like transit may be
-    named in the skeleton without being declared); ``tool_kind``: the ``Tool.kind`` it needs.
+    named in the skeleton without being declared); ``tool_kind``: the ``Tool.kind`` it needs;
+    ``jaws``: that tool grips the bar between jaws (fingers), so grasps keep the jaw half-width
+    clear of the bar's contacts.
     """
 
     name: str
@@ -37,9 +39,30 @@ class Process:
     tool_kind: str
     candidates: CandidateGenerator
     templates: tuple[ActionTemplate, ...] = ()
+    jaws: bool = False
 
     def template(self, name: str) -> ActionTemplate:
         return TEMPLATES[name]
+
+    def _phases(self):
+        return (p for t in self.skeleton for p in TEMPLATES[t].phases)
+
+    @property
+    def nozzle(self) -> bool:
+        """A phase's contact is "nozzle": the tool's nozzle tip touches the element it prints, and elements
+        crossing closer than their radii fuse there (touching by design, ``barcli.collision.contact``)."""
+        return any("nozzle" in (p.contact, p.first_contact) for p in self._phases())
+
+    @property
+    def from_node(self) -> bool:
+        """A phase traces the element from a node (``Phase.traces``): fit-up and compensation start from
+        that node (``barcli.fea.fitup``), not from the joints' contact points."""
+        return any(p.traces for p in self._phases())
+
+    @property
+    def traits(self) -> ProcessTraits:
+        """These declarations as plain data, for the layers below motion (``barcli.model.names``)."""
+        return ProcessTraits(self.tool_kind, jaws=self.jaws, nozzle=self.nozzle, from_node=self.from_node)
 
     @property
     def primitives(self) -> list[str]:
@@ -59,8 +82,8 @@ PROCESSES: dict[str, Process] = {}
 
 
 def register_process(process: Process) -> Process:
-    """Add (or replace) a process: registers its templates, and its name and tool kind as names documents
-    may use (``barcli.model.names``); every skeleton name must be a template, every phase's
+    """Add (or replace) a process: registers its templates, its name and tool kind as names documents
+    may use and its ``traits`` (``barcli.model.names``); every skeleton name must be a template, every phase's
     ``speed_cap`` a ``PlanRequest`` field."""
     for t in process.templates:
         caps = [p.speed_cap for p in t.phases if p.speed_cap is not None and p.speed_cap not in PlanRequest.model_fields]
@@ -74,6 +97,7 @@ def register_process(process: Process) -> Process:
     PROCESSES[process.name] = process
     PROCESS_NAMES.register(process.name)
     TOOL_KINDS.register(process.tool_kind)
+    register_process_traits(process.name, process.traits)
     return process
 
 
