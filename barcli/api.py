@@ -29,8 +29,9 @@ CellLike = Union[RobotCell, PathLike, dict]
 RequestLike = Union[PlanRequest, PathLike, dict, None]
 
 __all__ = ["load_design", "load_cell", "load_request", "load_plan", "plan", "check", "analyze",
-           "analyze_sequence", "SequenceAnalysis", "structural_model", "export_rapid", "cell_hash", "plan_reference", "cell_reference", "rebase_plan", "plan_cell",
-           "plan_design", "matching_cells", "process_tool_findings"]
+           "analyze_sequence", "SequenceAnalysis", "structural_model", "export_rapid", "cell_hash",
+           "plan_reference", "cell_reference", "rebase_plan", "plan_cell", "plan_design", "matching_cells",
+           "process_tool_findings"]
 
 
 def _load(src: Any, kind: str, where: str):

@@ -308,13 +308,11 @@ def check_grasps(plan: Plan, network: BarNetwork, kin, configs, problems: list[P
             ai, act = last_held
             q, t = configs[(step.index, ai)]
             bar = network.bar(step.element)
-            T = kin.fk(q[-1]) @ act.grasp.matrix()
             p0, p1 = np.asarray(bar.axis.start), np.asarray(bar.axis.end)
-            half = 0.5 * np.linalg.norm(p1 - p0)
             C = None if placements is None else placements.get(step.element)
             if C is not None:
                 p0, p1 = C[:3, :3] @ p0 + C[:3, 3], C[:3, :3] @ p1 + C[:3, 3]
-            ends = [T[:3, 3] - half * T[:3, 0], T[:3, 3] + half * T[:3, 0]]
+            ends = _bar_ends(kin.fk(q[-1]) @ act.grasp.matrix(), 0.5 * bar.axis.length)[0]
             err = min(max(np.linalg.norm(ends[0] - p0), np.linalg.norm(ends[1] - p1)),
                       max(np.linalg.norm(ends[0] - p1), np.linalg.norm(ends[1] - p0)))
             tol, what, nd = (POSE_TOL, "design axis", 1) if C is None else (COMPENSATED_POSE_TOL, "compensated pose", 3)
@@ -383,8 +381,7 @@ def check_insert_lengths(plan: Plan, network: BarNetwork, kin, configs, problems
             continue
         held = [ai for ai, a in enumerate(step.actions) if a.attached == step.element and a.grasp is not None
                 and (step.index, ai) in configs]
-        bar = network.bar(step.element)
-        half = 0.5 * float(np.linalg.norm(np.asarray(bar.axis.end, float) - np.asarray(bar.axis.start, float)))
+        half = 0.5 * network.bar(step.element).axis.length
         for ai in inserts:
             act = step.actions[ai]
             ctx = dict(step=step.index, element=step.element, action=ai, template=act.template)

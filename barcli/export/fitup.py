@@ -5,16 +5,14 @@ from __future__ import annotations
 from typing import Optional
 
 from ..model import BarNetwork, Plan
+from ..model.names import process_traits
 from .phases import action_phase
 
 
 def from_node(process: Optional[str]) -> bool:
     """Does the registered ``process`` build its elements from a node (``Process.from_node``: a phase traces
     the element, extrusion)? Then fit-up and compensation start from that node (``barcli.fea.fitup``)."""
-    from ..motion import PROCESSES
-
-    declared = PROCESSES.get(process or "")
-    return declared is not None and declared.from_node
+    return process_traits(process).from_node
 
 
 def start_nodes(plan: Plan) -> dict[int, int]:

@@ -77,7 +77,6 @@ HEURISTIC_NAMES = NameRegistry("heuristic", ("stiffplan", "z", "random", "dijkst
 TOOL_KINDS = NameRegistry("tool kind", ("gripper", "extruder"))
 
 
-
 @dataclass(frozen=True)
 class ProcessTraits:
     """What a registered process declares that the layers below motion read (``Process.traits``).

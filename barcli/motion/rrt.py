@@ -147,9 +147,9 @@ def plan_joint_path(
         pts = [qs] + [np.asarray(m, dtype=float) for m in mids] + [qg]
         if any(np.any(m < lo - tol) or np.any(m > hi + tol) for m in pts[1:-1]):
             continue
-        if all(is_valid(m) for m in pts[1:-1]) and (coarse_interior is None or all(
-                coarse_interior(a, b) for a, b in zip(pts[:-1], pts[1:]))) and all(
-                between(a, b) for a, b in zip(pts[:-1], pts[1:])):
+        segments = list(zip(pts[:-1], pts[1:]))
+        if all(is_valid(m) for m in pts[1:-1]) and all(coarse_interior is None or coarse_interior(a, b)
+                                                       for a, b in segments) and all(between(a, b) for a, b in segments):
             return finish("via", [m.copy() for m in pts])
 
     tree = segment_interior if coarse_interior is None else coarse_interior
