@@ -249,6 +249,69 @@ def test_batched_segment_samples_agree_with_one_by_one(fixed_cell) -> None:
     assert 20 < sum(verdicts) < 100  # both verdicts well represented
 
 
+def test_finer_recheck_of_a_known_free_segment_checks_only_new_samples(fixed_cell) -> None:
+    """``segment_free(..., checked_at=planning spacing)`` of segments found free at that spacing: its
+    verdict is that of ``is_free`` at every one of its samples (n a multiple of the planning count, at
+    least the fine count, the planning samples among them bit for bit), and it asks the world only
+    about the samples that are new (n - n_planning of them)."""
+    # thin rods (2 mm), which a link sweeping 1 cm per planning sample can pass through between samples
+    posts = [((x, y, 0.0), (x, y, 2.0), 0.002) for x in (1.0, 1.3, 1.6) for y in np.linspace(-0.9, 0.9, 7)]
+    kin = RobotKinematics.from_cell(fixed_cell)
+    rng = np.random.default_rng(5)
+    res, ang = 0.01, math.radians(1.0)
+    fine = (res / 4, ang / 4)
+    verdicts = []
+    with CollisionWorld(fixed_cell, network(posts), kinematics=kin) as w:
+        w.set_built(range(len(posts)))
+        asked = []
+        contacts = w._contacts
+        w._contacts = lambda *a, **k: asked.append(1) or contacts(*a, **k)
+        while len(verdicts) < 40:
+            a = rng.uniform(kin.lower, kin.upper) * 0.5
+            b = a + rng.normal(0.0, 0.25, kin.dof)
+            if not (w.is_free(a) and w.is_free(b) and w.segment_free(a, b, res, ang)):
+                continue
+            n_p, n_f = w.segment_steps(a, b, res, ang), w.segment_steps(a, b, *fine)
+            m = -(-n_f // n_p)
+            n = m * n_p
+            asked.clear()
+            nested = w.segment_free(a, b, *fine, include_ends=False, checked_at=(res, ang))
+            n_asked = len(asked)
+            samples = [a + (b - a) * (k / n) for k in range(n + 1)]
+            assert all(np.array_equal(samples[j * m], a + (b - a) * (j / n_p)) for j in range(n_p + 1))
+            truth = all(w.is_free(q) for q in samples)
+            assert nested == truth
+            if nested:
+                assert n_asked == n - n_p
+            verdicts.append(nested)
+    # a graze the planning samples miss: a 1 m held bar (2 mm radius) swept by joint 6 passes through a
+    # 1 mm rod put across its path half-way between two planning samples (its point there moves ~9 mm
+    # per planning sample, 4.25 mm clears it on either side)
+    a, b = np.radians([0, 10, 10, 0, 60, 0]), np.radians([0, 10, 10, 0, 60, 20])
+    grasp = np.eye(4)
+    grasp[0, 3] = 0.5  # the bar's middle 0.5 m out along the TCP's x, its far end 1 m out
+    held = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 0.002)
+    with CollisionWorld(fixed_cell, network([held, ((5.0, 5.0, 0.0), (5.0, 5.0, 0.1), 0.001)]), kinematics=kin) as w:
+        w.attach(0, grasp)
+        n_p, n_f = w.segment_steps(a, b, res, ang), w.segment_steps(a, b, *fine)
+    m = -(-n_f // n_p)
+    Q = a + (b - a) * (np.arange(m * n_p + 1) / (m * n_p))[:, None]
+    T = kin.fk(Q) @ grasp
+    point = T[:, :3, 3] + 0.48 * T[:, :3, 0]  # 2 cm in from the far end
+    j = n_p // 2
+    k = j * m + m // 2
+    across = np.cross(T[k, :3, 0], point[(j + 1) * m] - point[j * m])
+    across /= np.linalg.norm(across)
+    rod = (tuple(point[k] - 0.02 * across), tuple(point[k] + 0.02 * across), 0.001)
+    with CollisionWorld(fixed_cell, network([held, rod]), kinematics=kin) as w:
+        w.set_built([1])
+        w.attach(0, grasp)
+        assert w.is_free(a) and w.is_free(b) and not w.is_free(Q[k])
+        assert w.segment_free(a, b, res, ang)  # missed at the planning spacing
+        assert not w.segment_free(a, b, *fine, include_ends=False, checked_at=(res, ang))
+        assert not w.segment_free(a, b, *fine)
+
+
 def test_persistent_world_agrees_with_fresh_worlds(shared_cases) -> None:
     """Many queries on one world give the answers of a new world per query (no stale contacts)."""
     from barcli.importers import import_file, place_network
@@ -500,10 +563,10 @@ def test_world_keeps_few_moving_bodies_and_the_same_verdicts(fixed_cell) -> None
     assert 5 < sum(got[8]) < 35
 
 
-def test_design_pose_bodies_are_made_when_first_built(fixed_cell) -> None:
-    """A bar's design-pose body exists only once a partial structure stands it there (every body costs
-    each query its bounding box even while switched off); made then, it stands where the bar is: its
-    bounding box is the analytic one of the inflated cylinder on the bar's axis."""
+def test_design_pose_bodies_stand_only_while_built(fixed_cell) -> None:
+    """A bar's design-pose body exists only while a partial structure stands it there (every body costs
+    each query its bounding box even while switched off); made again when built again, it stands where
+    the bar is: its bounding box is the analytic one of the inflated cylinder on the bar's axis."""
     from barcli.collision.bullet import pb
 
     net = network([((1.0, -0.3, 0.8), (1.0, 0.3, 0.8), 0.02), ((1.2, 0.0, 0.5), (1.2, 0.0, 1.1), 0.015),
@@ -513,8 +576,13 @@ def test_design_pose_bodies_are_made_when_first_built(fixed_cell) -> None:
         w.set_built([1])
         assert pb.getNumBodies(physicsClientId=w._cid) == n0 + 1
         w.set_built([0, 1])
+        assert pb.getNumBodies(physicsClientId=w._cid) == n0 + 2
+        box0 = pb.getAABB(w._static[0], -1, physicsClientId=w._cid)
         w.set_built([1])
-        assert pb.getNumBodies(physicsClientId=w._cid) == n0 + 2  # made once, switched off after
+        assert pb.getNumBodies(physicsClientId=w._cid) == n0 + 1  # bar 0 left the world
+        w.set_built([1, 0])
+        assert np.allclose(pb.getAABB(w._static[0], -1, physicsClientId=w._cid), box0, atol=1e-12)
+        w.set_built([1])
         k = w.inflate
         lo, hi = pb.getAABB(w._static[1], -1, physicsClientId=w._cid)
         r, half = 0.015 + k, 0.3 + k  # bar 1 runs along z from 0.5 to 1.1 m

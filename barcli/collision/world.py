@@ -148,7 +148,7 @@ class CollisionWorld:
         self._aabb: dict[int, tuple] = {}
         self._boxes_key = None
         self._chord: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # posed body -> its displaced axis ends (m)
-        self._poses_moved = 0
+        self._geometry_changes = 0  # static bodies moved or removed (PyBullet reuses the ids of removed ones)
         self._cid: Optional[int] = None
         self._names: dict[tuple[int, int], str] = {}
         self._built: set[int] = set()
@@ -163,6 +163,7 @@ class CollisionWorld:
         # element -> static body (built, at its design pose), made on first use: a body costs every
         # query its bounding-box update even while switched off, and deformed scenes never use these
         self._static: dict[int, int] = _DesignBodies(self)
+        self._shapes: dict[tuple[int, int], int] = {}  # (element, growth in GROW_STEPs, -1: design) -> shape
         self._posed: dict[tuple[int, int], int] = {}  # (element, growth in GROW_STEPs) -> static body
         self._active: dict[int, tuple[int, ...]] = {}  # built element -> the bodies standing for it now
         self._slack: dict[int, Mapping[int, float]] = {}  # posed body -> joint index -> extra depth (m)
@@ -361,10 +362,7 @@ class CollisionWorld:
     def _design_body(self, element: int) -> int:
         """The static body of an element at its design pose (inflated like every built bar), switched off."""
         c = self._cid
-        bar = self.network.bar(element)
-        k = self.inflate
-        sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + k, height=bar.axis.length + 2 * k,
-                                      physicsClientId=c) if k > 0 else self._bar_shape[element]
+        sid = self._shape(element, -1) if self.inflate > 0 else self._bar_shape[element]
         pos, orn = pose(self._bar_T[element] @ _BAR_TO_CYL)
         b = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=pos, baseOrientation=orn,
                                physicsClientId=c)
@@ -372,6 +370,33 @@ class CollisionWorld:
         self._names[(b, -1)] = f"element {element}"
         self._body_element[b] = element
         return b
+
+    def _shape(self, element: int, k: int) -> int:
+        """The cylinder of an element grown by ``k`` GROW_STEPs (-1: none) and inflated, made once: bodies
+        come and go with the partial structure, their shapes stay."""
+        sid = self._shapes.get((element, k))
+        if sid is None:
+            bar = self.network.bar(element)
+            g = max(k, 0) * GROW_STEP + self.inflate
+            sid = self._shapes[(element, k)] = pb.createCollisionShape(
+                pb.GEOM_CYLINDER, radius=bar.radius + g, height=bar.axis.length + 2 * g, physicsClientId=self._cid)
+        return sid
+
+    def _unbuild(self, element: int) -> None:
+        """Take an element that is no longer built out of the world: every body costs each query its
+        bounding-box update, switched off or not, so a partial structure of k bars costs k, not the
+        whole design (its bodies are made again, from the kept shapes, when it is built again)."""
+        for b in self._active.pop(element, ()):
+            if self._static.get(element) == b:
+                del self._static[element]
+            for key in [key for key, v in self._posed.items() if v == b]:
+                del self._posed[key]
+            self._remove_body(b)
+        for key in [key for key in self._posed if key[0] == element]:  # idle growths kept for re-posing
+            self._remove_body(self._posed.pop(key))
+        design = self._static.pop(element, None)  # idle design body (dict.pop does not make one)
+        if design is not None:
+            self._remove_body(design)
 
     def _moving_body(self, element: int) -> int:
         """The dynamic body of an element (held or probed), made on first use, parked far away."""
@@ -408,6 +433,7 @@ class CollisionWorld:
         for memo in (self._body_element, self._aabb, self._slack, self._chord):
             memo.pop(b, None)
         self._names.pop((b, -1), None)
+        self._geometry_changes += 1
 
     def _require(self, element: int) -> None:
         if self.network is None:
@@ -453,8 +479,7 @@ class CollisionWorld:
         c = self._cid
         poses = poses or {}
         for e in self._built - new:
-            for b in self._active.pop(e):
-                pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
+            self._unbuild(e)
             self._pose_of.pop(e, None)
         for e in new:
             p = poses.get(e)
@@ -491,11 +516,8 @@ class CollisionWorld:
                     and self._posed[key] not in self._active.get(element, ())]
             for key in mine[:max(0, len(mine) - (POSED_KEPT - 1))]:
                 self._remove_body(self._posed.pop(key))
-            bar = self.network.bar(element)
-            g = k * GROW_STEP + self.inflate
-            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + g, height=bar.axis.length + 2 * g,
-                                          physicsClientId=c)
-            b = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=[FAR, FAR, FAR],
+            b = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=self._shape(element, k),
+                                   basePosition=[FAR, FAR, FAR],
                                    physicsClientId=c)
             pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
             self._posed[(element, k)] = b
@@ -507,7 +529,7 @@ class CollisionWorld:
         pb.resetBasePositionAndOrientation(b, at[0], at[1], physicsClientId=c)
         self._chord[b] = (np.asarray(p.start, dtype=float), np.asarray(p.end, dtype=float))
         self._aabb.pop(b, None)
-        self._poses_moved += 1
+        self._geometry_changes += 1
         return b
 
     @property
@@ -883,7 +905,7 @@ class CollisionWorld:
         """Static bodies standing now (built bars, the printed part of an element, obstacles; not the floor)
         and their bounding boxes (they never move), for the exact mode's broadphase."""
         key = (frozenset(b for e in self._built for b in self._active.get(e, ())), frozenset(self._pieces_on),
-               self._poses_moved)
+               self._geometry_changes)
         if self._boxes_key != key:
             bodies = sorted({b for e in self._built for b in self._active.get(e, ())} | set(self._pieces_on)
                             | set(self._obstacle_bodies))
@@ -1015,14 +1037,25 @@ class CollisionWorld:
 
     def segment_free(self, q1: Sequence[float], q2: Sequence[float], resolution: float = DEFAULT_RESOLUTION,
                      angle_step: float = DEFAULT_ANGLE_STEP, ignore_elements: Sequence[int] = (),
-                     include_ends: bool = True) -> bool:
+                     include_ends: bool = True, checked_at: Optional[tuple[float, float]] = None) -> bool:
         """Is the straight joint-space segment free? Checked at ``segment_steps`` intervals (<= 1 cm of TCP
-        and held-bar travel, <= 1 deg per joint by default), midpoints first."""
+        and held-bar travel, <= 1 deg per joint by default), midpoints first.
+
+        ``checked_at`` (resolution, angle_step): the spacing at which this very segment (the same two
+        configurations) was found free in the scene shown now. The samples are then laid to contain
+        those, bit for bit (n a multiple of theirs, never fewer than the spacing asks), and those are
+        not checked again: a re-check at a finer spacing costs the new samples only."""
         a = np.asarray(q1, dtype=float)
         b = np.asarray(q2, dtype=float)
         n, T = self._steps_of(a, b, resolution, angle_step)
         ign = tuple(ignore_elements)
         order = _bisection_order(n)
+        if checked_at is not None:
+            n_known = self._steps_of(a, b, *checked_at)[0]
+            m = -(-n // n_known)
+            if m * n_known != n:
+                n, T = m * n_known, None  # the TCP poses measured were of the other samples
+            order = tuple(k for k in _bisection_order(n) if k % m)  # k = j m: a sample known free
         if include_ends:
             order = (0, n) + order
         d = b - a
@@ -1162,8 +1195,8 @@ class CollisionWorld:
             self._contact = contact
             pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
             pb.resetBasePositionAndOrientation(b, [FAR, FAR, FAR], [0, 0, 0, 1], physicsClientId=c)
-            for x in extra:  # the world's partial structure is left as it was
-                pb.setCollisionFilterGroupMask(self._static[x], -1, 0, 0, physicsClientId=c)
+            for x in extra:  # the world's partial structure is left as it was (probed bodies leave it)
+                self._remove_body(self._static.pop(x))
             if twin:
                 for x in self._active[e]:
                     pb.setCollisionFilterGroupMask(x, -1, G_STATIC, M_STATIC, physicsClientId=c)
