@@ -250,10 +250,10 @@ def test_batched_segment_samples_agree_with_one_by_one(fixed_cell) -> None:
 
 
 def test_finer_recheck_of_a_known_free_segment_checks_only_new_samples(fixed_cell) -> None:
-    """``segment_free(..., checked_at=planning spacing)`` of segments found free at that spacing: its
+    """A segment found free at the planning spacing, re-checked 4 times finer in the same scene: its
     verdict is that of ``is_free`` at every one of its samples (n a multiple of the planning count, at
-    least the fine count, the planning samples among them bit for bit), and it asks the world only
-    about the samples that are new (n - n_planning of them)."""
+    least the fine count, the planning samples among them bit for bit), and the world is asked only
+    about the samples that are new (n - n_planning of them); once the scene changes, about all."""
     # thin rods (2 mm), which a link sweeping 1 cm per planning sample can pass through between samples
     posts = [((x, y, 0.0), (x, y, 2.0), 0.002) for x in (1.0, 1.3, 1.6) for y in np.linspace(-0.9, 0.9, 7)]
     kin = RobotKinematics.from_cell(fixed_cell)
@@ -275,7 +275,7 @@ def test_finer_recheck_of_a_known_free_segment_checks_only_new_samples(fixed_cel
             m = -(-n_f // n_p)
             n = m * n_p
             asked.clear()
-            nested = w.segment_free(a, b, *fine, include_ends=False, checked_at=(res, ang))
+            nested = w.segment_free(a, b, *fine, include_ends=False)
             n_asked = len(asked)
             samples = [a + (b - a) * (k / n) for k in range(n + 1)]
             assert all(np.array_equal(samples[j * m], a + (b - a) * (j / n_p)) for j in range(n_p + 1))
@@ -283,6 +283,10 @@ def test_finer_recheck_of_a_known_free_segment_checks_only_new_samples(fixed_cel
             assert nested == truth
             if nested:
                 assert n_asked == n - n_p
+                asked.clear()
+                assert w.segment_free(a, b, *fine, include_ends=False) and not asked  # known free already
+                w.set_built(range(len(posts)))  # the same bars, but a new scene: nothing is known
+                assert w.segment_free(a, b, *fine, include_ends=False) and len(asked) == n_f - 1
             verdicts.append(nested)
     # a graze the planning samples miss: a 1 m held bar (2 mm radius) swept by joint 6 passes through a
     # 1 mm rod put across its path half-way between two planning samples (its point there moves ~9 mm
@@ -308,7 +312,8 @@ def test_finer_recheck_of_a_known_free_segment_checks_only_new_samples(fixed_cel
         w.attach(0, grasp)
         assert w.is_free(a) and w.is_free(b) and not w.is_free(Q[k])
         assert w.segment_free(a, b, res, ang)  # missed at the planning spacing
-        assert not w.segment_free(a, b, *fine, include_ends=False, checked_at=(res, ang))
+        assert not w.segment_free(a, b, *fine, include_ends=False)  # only the new samples asked
+        w.set_built([1])
         assert not w.segment_free(a, b, *fine)
 
 

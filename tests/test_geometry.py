@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from barcli.model import bar_frame, point_segment_distances, segment_segment_distance, segment_segment_distances
+from barcli.model import bar_frame, bar_frames, point_segment_distances, segment_segment_distance, segment_segment_distances
 
 
 def _brute_distance(p1, q1, p2, q2) -> float:
@@ -153,3 +153,8 @@ def test_bar_frame_axes_and_roll() -> None:
         assert R[2, 2] >= -1e-6  # z never points down (but for the near-vertical fallback to world x)
     with pytest.raises(ValueError):
         bar_frame((1, 2, 3), (1, 2, 3))
+    # all at once: the same frames (vertical and near-vertical bars included), and the same refusal
+    np.testing.assert_allclose(bar_frames(starts, ends), [bar_frame(a, b) for a, b in zip(starts, ends)],
+                               rtol=0, atol=1e-15)
+    with pytest.raises(ValueError):
+        bar_frames(starts[:2], np.array([ends[0], starts[1]]))

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, Iterable, Mapping, Optional, Sequence
 import numpy as np
 
 from ..errors import KinematicsError
-from ..model import BarNetwork, Box, Cylinder, Mesh, RobotCell, bar_frame
+from ..model import BarNetwork, Box, Cylinder, Mesh, RobotCell, bar_frame, bar_frames
 from ..robot import RobotKinematics, cell_srdf_path, parse_srdf_disabled_pairs
 from ..robot.urdf import matrix_to_rpy, resolved_urdf_element
 from .bullet import pb, pose, quiet
@@ -138,6 +138,8 @@ class CollisionWorld:
         self._q_key: Optional[tuple] = None  # (configuration bytes, scene token) set last
         self._q_axis: Optional[tuple] = None  # the held bar's axis ends at it, when asked for
         self._scene_token = 0  # changes whenever the held bar or the contact kind changes
+        self._scene_version = 0  # changes whenever anything a query meets may change (built bars too)
+        self._free_at: dict[tuple, set[int]] = {}  # segment and scene version -> sample counts found free
         self._pieces: dict[int, list[tuple[int, float, float]]] = {}  # element -> (body, from, to) along its axis
         self._pieces_on: set[int] = set()
         self._pieces_shown: tuple = (None, -1)  # the pieces list shown and how many of it stand
@@ -164,7 +166,7 @@ class CollisionWorld:
         # query its bounding-box update even while switched off, and deformed scenes never use these
         self._static: dict[int, int] = _DesignBodies(self)
         self._shapes: dict[tuple[int, int], int] = {}  # (element, growth in GROW_STEPs, -1: design) -> shape
-        self._posed: dict[tuple[int, int], int] = {}  # (element, growth in GROW_STEPs) -> static body
+        self._posed: dict[int, dict[int, int]] = {}  # element -> growth in GROW_STEPs -> static body
         self._active: dict[int, tuple[int, ...]] = {}  # built element -> the bodies standing for it now
         self._slack: dict[int, Mapping[int, float]] = {}  # posed body -> joint index -> extra depth (m)
         self._geom_link_cache: Optional[list[int]] = None
@@ -386,15 +388,10 @@ class CollisionWorld:
         """Take an element that is no longer built out of the world: every body costs each query its
         bounding-box update, switched off or not, so a partial structure of k bars costs k, not the
         whole design (its bodies are made again, from the kept shapes, when it is built again)."""
-        for b in self._active.pop(element, ()):
-            if self._static.get(element) == b:
-                del self._static[element]
-            for key in [key for key, v in self._posed.items() if v == b]:
-                del self._posed[key]
+        self._active.pop(element, None)
+        for b in self._posed.pop(element, {}).values():  # standing or kept idle for re-posing
             self._remove_body(b)
-        for key in [key for key in self._posed if key[0] == element]:  # idle growths kept for re-posing
-            self._remove_body(self._posed.pop(key))
-        design = self._static.pop(element, None)  # idle design body (dict.pop does not make one)
+        design = self._static.pop(element, None)  # dict.pop does not make one
         if design is not None:
             self._remove_body(design)
 
@@ -478,6 +475,11 @@ class CollisionWorld:
             self._require(e)
         c = self._cid
         poses = poses or {}
+        fresh = [p for e in new if (p := poses.get(e)) is not None and "pose" not in p.memo]
+        if fresh:  # every bar of a new partial structure stands somewhere new: their body poses at once
+            T = bar_frames(np.array([p.start for p in fresh]), np.array([p.end for p in fresh])) @ _BAR_TO_CYL
+            for p, at, q in zip(fresh, T[:, :3, 3].tolist(), quaternions(T[:, :3, :3]).tolist()):
+                p.memo["pose"] = (tuple(at), tuple(q))   # design length centred on the chord
         for e in self._built - new:
             self._unbuild(e)
             self._pose_of.pop(e, None)
@@ -502,30 +504,32 @@ class CollisionWorld:
                         pb.setCollisionFilterGroupMask(b, -1, G_STATIC, M_STATIC, physicsClientId=c)
                 self._active[e] = bodies
         self._built = new
+        self._scene_version += 1
 
     def _posed_body(self, element: int, p: "BarPose") -> int:
         """The body of ``element`` grown by ``p.grow`` (made on first use), moved onto ``p``'s chord."""
         c = self._cid
         k = max(0, int(math.ceil(float(p.grow) / GROW_STEP - 1e-9)))
-        b = self._posed.pop((element, k), None)
+        mine = self._posed.setdefault(element, {})
+        b = mine.pop(k, None)
         if b is not None:
-            self._posed[(element, k)] = b  # most recently used last
+            mine[k] = b  # most recently used last
         else:
-            # an element's other growths, idle (not standing), beyond the most recent: removed
-            mine = [key for key in self._posed if key[0] == element
-                    and self._posed[key] not in self._active.get(element, ())]
-            for key in mine[:max(0, len(mine) - (POSED_KEPT - 1))]:
-                self._remove_body(self._posed.pop(key))
+            # the element's other growths, idle (not standing), beyond the most recent: removed
+            standing = self._active.get(element, ())
+            idle = [g for g, body in mine.items() if body not in standing]
+            for g in idle[:max(0, len(idle) - (POSED_KEPT - 1))]:
+                self._remove_body(mine.pop(g))
             b = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=self._shape(element, k),
                                    basePosition=[FAR, FAR, FAR],
                                    physicsClientId=c)
             pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=c)
-            self._posed[(element, k)] = b
+            mine[k] = b
             self._body_element[b] = element
             self._names[(b, -1)] = f"element {element}"
         at = p.memo.get("pose")
         if at is None:
-            at = p.memo["pose"] = pose(bar_frame(p.start, p.end) @ _BAR_TO_CYL)   # design length centred on the chord
+            at = p.memo["pose"] = pose(bar_frame(p.start, p.end) @ _BAR_TO_CYL)  # design length centred on the chord
         pb.resetBasePositionAndOrientation(b, at[0], at[1], physicsClientId=c)
         self._chord[b] = (np.asarray(p.start, dtype=float), np.asarray(p.end, dtype=float))
         self._aabb.pop(b, None)
@@ -549,11 +553,13 @@ class CollisionWorld:
         self._held_ends = [self._held_T @ np.array([s, 0.0, 0.0, 1.0]) for s in (-self._held_half, self._held_half)]
         pb.setCollisionFilterGroupMask(b, -1, G_HELD, M_HELD, physicsClientId=self._cid)
         self._scene_token += 1
+        self._scene_version += 1
         self._q_axis = None
 
     def detach(self) -> None:
         """Release the held element (if any)."""
         self._scene_token += 1
+        self._scene_version += 1
         if self._held is not None:
             b = self._moving[self._held]
             pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=self._cid)
@@ -602,6 +608,7 @@ class CollisionWorld:
             self._show_pieces(None, 0.0)
         self._contact = contact
         self._scene_token += 1
+        self._scene_version += 1
 
     @property
     def contact(self) -> Contact:
@@ -1037,34 +1044,40 @@ class CollisionWorld:
 
     def segment_free(self, q1: Sequence[float], q2: Sequence[float], resolution: float = DEFAULT_RESOLUTION,
                      angle_step: float = DEFAULT_ANGLE_STEP, ignore_elements: Sequence[int] = (),
-                     include_ends: bool = True, checked_at: Optional[tuple[float, float]] = None) -> bool:
+                     include_ends: bool = True) -> bool:
         """Is the straight joint-space segment free? Checked at ``segment_steps`` intervals (<= 1 cm of TCP
         and held-bar travel, <= 1 deg per joint by default), midpoints first.
 
-        ``checked_at`` (resolution, angle_step): the spacing at which this very segment (the same two
-        configurations) was found free in the scene shown now. The samples are then laid to contain
-        those, bit for bit (n a multiple of theirs, never fewer than the spacing asks), and those are
-        not checked again: a re-check at a finer spacing costs the new samples only."""
+        A segment found free in this very scene (same configurations, nothing changed since) at a
+        coarser spacing is re-checked at the new samples only: they are laid to contain the ones known
+        free, bit for bit (a multiple of their count, never fewer than the spacing asks). Planning
+        re-checks every accepted motion and transit FINE-times finer, so this saves a fifth."""
         a = np.asarray(q1, dtype=float)
         b = np.asarray(q2, dtype=float)
         n, T = self._steps_of(a, b, resolution, angle_step)
         ign = tuple(ignore_elements)
-        order = _bisection_order(n)
-        if checked_at is not None:
-            n_known = self._steps_of(a, b, *checked_at)[0]
+        key = (a.tobytes(), b.tobytes(), ign, self._scene_version)
+        known = self._free_at.get(key, ())
+        if any(x >= n for x in known):  # found free at this spacing or a finer one
+            order: tuple[int, ...] = ()
+        else:
+            n_known = max((x for x in known if x < n), default=1)
             m = -(-n // n_known)
             if m * n_known != n:
-                n, T = m * n_known, None  # the TCP poses measured were of the other samples
-            order = tuple(k for k in _bisection_order(n) if k % m)  # k = j m: a sample known free
+                n, T = m * n_known, None  # the TCP poses measured were of other samples
+            order = tuple(k for k in _bisection_order(n) if k % m) if m > 1 else _bisection_order(n)
         if include_ends:
             order = (0, n) + order
         d = b - a
         if self.exact or self._synth_track or self._contact.printing_from is not None:
-            for k in order:
-                if not self.is_free(a + d * (k / n), ign):
-                    return False
-            return True
-        return self._samples_free(a, d, n, order, ign, T)
+            free = all(self.is_free(a + d * (k / n), ign) for k in order)
+        else:
+            free = self._samples_free(a, d, n, order, ign, T)
+        if free:
+            if len(self._free_at) >= STEPS_KEPT:
+                self._free_at.clear()
+            self._free_at.setdefault(key, set()).add(n)
+        return free
 
     def _samples_free(self, a: np.ndarray, d: np.ndarray, n: int, order: tuple[int, ...], ign: tuple,
                       T: Optional[np.ndarray]) -> bool:
@@ -1200,6 +1213,7 @@ class CollisionWorld:
             if twin:
                 for x in self._active[e]:
                     pb.setCollisionFilterGroupMask(x, -1, G_STATIC, M_STATIC, physicsClientId=c)
+            self._scene_version += 1
         return sorted(set(out))
 
 

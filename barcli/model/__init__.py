@@ -18,6 +18,7 @@ from .geometry import (
     Frame,
     Line,
     bar_frame,
+    bar_frames,
     distance_point_segment,
     point_segment_distances,
     segment_segment_distance,
@@ -32,7 +33,7 @@ __all__ = [
     "Action", "Bar", "BarNetwork", "Box", "Connector", "Crossing", "Cylinder", "DOCUMENTS", "Duration", "FailureReport",
     "Finding", "Frame", "G_STANDARD", "Joint", "JointTrajectory", "JointTrajectoryPoint", "Line", "Material",
     "Mesh", "Node", "Plan", "PlanRequest", "RobotCell", "RobotModel", "Section", "Statistics", "Step",
-    "Support", "Tool", "Track", "bar_frame", "close_pairs", "crossings", "distance_point_segment", "dumps_document", "load_document",
+    "Support", "Tool", "Track", "bar_frame", "bar_frames", "close_pairs", "crossings", "distance_point_segment", "dumps_document", "load_document",
     "parse_document", "point_segment_distances", "read_json", "save_document", "segment_segment_distance",
     "segment_segment_distances", "to_document", "write_atomic",
 ]

@@ -273,6 +273,24 @@ def segment_segment_distance(p1: Any, q1: Any, p2: Any, q2: Any) -> tuple[float,
     return float(d), float(s), float(t)
 
 
+def bar_frames(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """(m, 4, 4) ``bar_frame`` of m axes at once (starts, ends: (m, 3) m), the same frames row by row."""
+    p0, p1 = np.asarray(starts, dtype=float).reshape(-1, 3), np.asarray(ends, dtype=float).reshape(-1, 3)
+    x = p1 - p0
+    L = np.linalg.norm(x, axis=1)
+    if np.any(L < 1e-12):
+        raise ValueError("a bar axis needs two distinct end points")
+    x = x / L[:, None]
+    z = np.array([0.0, 0.0, 1.0]) - x * x[:, 2:3]
+    vertical = np.linalg.norm(z, axis=1) < 1e-6
+    z[vertical] = np.array([1.0, 0.0, 0.0]) - x[vertical] * x[vertical, 0:1]
+    z = z / np.linalg.norm(z, axis=1)[:, None]
+    T = np.zeros((len(x), 4, 4))
+    T[:, :3, 0], T[:, :3, 1], T[:, :3, 2], T[:, :3, 3] = x, np.cross(z, x), z, 0.5 * (p0 + p1)
+    T[:, 3, 3] = 1.0
+    return T
+
+
 def bar_frame(start: Any, end: Any) -> np.ndarray:
     """4x4 world pose of a bar whose axis runs from ``start`` to ``end`` (m).
 

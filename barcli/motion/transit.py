@@ -109,11 +109,9 @@ class TransitPlanner:
 
     def _fine_free(self, path: Sequence[np.ndarray], check) -> bool:
         """Every segment of ``path`` free at ``FINE``-times finer spacing (every segment was found free at the
-        planning spacing in this scene as the path was planned: those samples are not checked again)."""
+        planning spacing in this scene as the path was planned: the world checks only the new samples)."""
         res, ang = self.collision.resolution / FINE, self.collision.angle_step / FINE
-        known = (self.collision.resolution, self.collision.angle_step)
-        return all(check.segment_free(a, b, res, ang, ends=False, checked_at=known)
-                   for a, b in zip(path[:-1], path[1:]))
+        return all(check.segment_free(a, b, res, ang, ends=False) for a, b in zip(path[:-1], path[1:]))
 
     def joint_bounds(self, q_from: np.ndarray, q_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sampling bounds: the joint limits, with joints of more than one turn narrowed to +-pi around the query."""
@@ -184,11 +182,9 @@ class _ShownChecker(SceneChecker):
         return bool(self._world.is_free(q))
 
     def segment_free(self, qa: np.ndarray, qb: np.ndarray, resolution: Optional[float] = None,
-                     angle_step: Optional[float] = None, ignore=(), ends: bool = True,
-                     checked_at: Optional[tuple[float, float]] = None) -> bool:
+                     angle_step: Optional[float] = None, ignore=(), ends: bool = True) -> bool:
         svc = self.service
         svc.stats.collision_checks += 1
         return bool(self._world.segment_free(qa, qb, ignore_elements=tuple(ignore),
                                              resolution=resolution or svc.resolution,
-                                             angle_step=angle_step or svc.angle_step, include_ends=ends,
-                                             checked_at=checked_at))
+                                             angle_step=angle_step or svc.angle_step, include_ends=ends))
