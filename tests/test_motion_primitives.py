@@ -126,6 +126,41 @@ def test_boxed_in_bar_fails_and_names_the_collision(assembly):
     assert "collision" in why and "element" in why, why
 
 
+def test_reachability_paths_are_rechecked_finely_when_a_plan_asks(assembly):
+    """A search-time reachability query (``fine=False``) is checked at the planning spacing only; the same
+    query asked for a plan's connection gets the fine re-check then (4 times finer: every new sample is a
+    collision query, the planning ones are not asked again), the same path, and asked once more, nothing."""
+    from barcli.motion.checker import FINE
+
+    mp = assembly
+    built = frozenset({0, 1})
+    ep = mp.plan_element(2, built)
+    assert ep is not None, mp.failure_reason(2)
+    q_end = np.array(ep.motions[-1].configs[-1])
+    scene = Scene(built | {2})
+    asked = []
+    contacts = mp.world._contacts
+    mp.world._contacts = lambda *a, **k: asked.append(1) or contacts(*a, **k)
+    try:
+        path = mp.transit.plan(q_end, mp.home, scene, fine=False)
+        assert path is not None
+        asked.clear()
+        again = mp.transit.plan(q_end, mp.home, scene)  # a plan's connection: fine
+        n_fine = len(asked)
+        asked.clear()
+        once_more = mp.transit.plan(q_end, mp.home, scene)
+    finally:
+        mp.world._contacts = contacts
+    assert all(np.array_equal(a, b) for a, b in zip(path, again)) and len(path) == len(again)
+    assert not asked and all(np.array_equal(a, b) for a, b in zip(path, once_more))
+    w = mp.world
+    segments = list(zip(path[:-1], path[1:]))
+    planning = sum(w.segment_steps(a, b, mp.resolution, mp.angle_step) for a, b in segments)
+    fine = sum(w.segment_steps(a, b, mp.resolution / FINE, mp.angle_step / FINE) for a, b in segments)
+    assert fine - planning <= n_fine <= fine + FINE * planning  # the new samples (n a multiple of planning's)
+    assert n_fine > 2 * planning
+
+
 def test_no_motion_checks_end_poses_only(assembly):
     mp = assembly
     built = frozenset({0, 1})

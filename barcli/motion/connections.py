@@ -69,7 +69,9 @@ class Connector:
 
         Configurations connected to home are connected to each other, so the sequence's transits
         later join primitives this check has linked to home (often the very same queries, cached).
-        A plan that fails is rejected.
+        A plan that fails is rejected. The paths are checked at the planning spacing only: none goes
+        into a plan as it is, and a connection of the plan that asks the same query gets it re-checked
+        finely then (``TransitPlanner.plan``'s ``fine``).
         """
         if not self._connect_home(ep, built, budget):
             self.reject(ep)
@@ -89,18 +91,19 @@ class Connector:
                 continue
             before, after = proc.previous_primitive(i), proc.next_primitive(i)
             if plan(ep.end_of(before), ep.start_of(after), Scene(built, ep.held(t.holding)), budget,
-                    leave=ep.leaving(before), arrive=ep.arriving(after)) is None:
+                    leave=ep.leaving(before), arrive=ep.arriving(after), fine=False) is None:
                 return False
         # from home to the first primitive (nothing held unless the skeleton's lead-in holds)
         lead = TEMPLATES[sk[prims[0] - 1]] if prims[0] > 0 else None
         q0 = ep.start_of(first)
         if lead is not None and not np.allclose(q0, self.home):
-            if plan(self.home, q0, Scene(built, ep.held(lead.holding)), budget, arrive=ep.arriving(first)) is None:
+            if plan(self.home, q0, Scene(built, ep.held(lead.holding)), budget, arrive=ep.arriving(first),
+                    fine=False) is None:
                 return False
         # from the last primitive back home, the element now built
         q1 = ep.end_of(last)
         if not np.allclose(q1, self.home):
-            if plan(q1, self.home, Scene(built | {e}), budget, leave=ep.leaving(last)) is None:
+            if plan(q1, self.home, Scene(built | {e}), budget, leave=ep.leaving(last), fine=False) is None:
                 return False
         return True
 

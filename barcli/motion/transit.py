@@ -44,13 +44,17 @@ class TransitPlanner:
         self._results: dict[tuple, tuple] = {}
 
     def plan(self, q_from: np.ndarray, q_to: np.ndarray, scene: Scene, budget: Optional[float] = None,
-             stats: Optional[dict] = None, leave=None, arrive=None) -> Optional[list[np.ndarray]]:
+             stats: Optional[dict] = None, leave=None, arrive=None, fine: bool = True) -> Optional[list[np.ndarray]]:
         """A collision-free path from ``q_from`` to ``q_to`` in ``scene``, or None within ``budget``.
 
         Before RRT-Connect, the direct segment and a few via configurations are tried: the TCP
         moved from ``q_from`` along ``leave`` and into ``q_to`` against ``arrive`` (world unit
         vectors, e.g. the place-approach direction), or lifted straight up, by 0.15-0.6 m.
         ``stats`` receives the query's ``status`` (and ``cached`` when answered from the cache).
+        ``fine``: the path is re-checked ``FINE`` times finer (re-planned at that spacing if it grazes)
+        before it is returned; False (a search-time reachability test, whose path no plan carries):
+        checked at the planning spacing only, the fine re-check left to whoever asks the same query
+        with ``fine`` (a plan's own connection), answered from the cache.
         """
         t0 = time.perf_counter()
         q_from, q_to = np.asarray(q_from, dtype=float), np.asarray(q_to, dtype=float)
@@ -67,13 +71,20 @@ class TransitPlanner:
         key = (np.round(q_from, 9).tobytes(), np.round(q_to, 9).tobytes(), scene.built,
                None if held is None else (held.element, held.key))
         limit = float(budget if budget is not None else self.budget)
+        seed = self._query_seed(q_from, q_to, scene)
         if key in self._results:
-            path, status, tried = self._results[key]
+            path, status, tried, fine_ok = self._results[key]
+            if path is not None and fine and not fine_ok:  # found by a reachability test: re-checked now
+                if self._fine_free(path, check):
+                    self._results[key] = (path, status, tried, True)
+                else:
+                    path = self._plan_fine(q_from, q_to, check, lo, hi, limit, seed, leave, arrive, st)
+                    self._results[key] = (path, st.get("status", ""), limit, True)
+                    return path
             if path is not None or tried >= limit:  # a failure is final only for a budget no larger
                 st.update(status=status, time=0.0, states_checked=0, motions_checked=0, cached=True)
                 self.stats.cache_hits += 1
                 return None if path is None else [q.copy() for q in path]
-        seed = self._query_seed(q_from, q_to, scene)
         via = self.via_candidates(q_from, q_to, leave, arrive)
         res_c, ang_c = self.collision.resolution * COARSE, self.collision.angle_step * COARSE
 
@@ -85,21 +96,27 @@ class TransitPlanner:
 
         path = plan_joint_path(q_from, q_to, check.is_free, check.segment_free, lo, hi, limit, seed, via=via, stats=st,
                                segment_interior=interior, coarse_interior=interior_coarse)
-        if path is not None and not self._fine_free(path, check):
-            # a graze between the planning samples: plan again with the fine spacing throughout
-            res, ang = self.collision.resolution / FINE, self.collision.angle_step / FINE
-
-            def seg_fine(a, b) -> bool:
-                return check.segment_free(a, b, res, ang)
-
-            def interior_fine(a, b) -> bool:
-                return check.segment_free(a, b, res, ang, ends=False)
-
-            path = plan_joint_path(q_from, q_to, check.is_free, seg_fine, lo, hi, limit, seed + 1, via=via, stats=st,
-                                   segment_interior=interior_fine)
-            st["status"] = f"{st.get('status', '')} (re-planned at the fine spacing)"
-        self._results[key] = (path, st.get("status", ""), limit)
+        if path is not None and fine and not self._fine_free(path, check):
+            path = self._plan_fine(q_from, q_to, check, lo, hi, limit, seed, leave, arrive, st)
+        self._results[key] = (path, st.get("status", ""), limit, fine)
         self.stats.time_in["transfer" if held is not None else "transit"] += time.perf_counter() - t0
+        return path
+
+    def _plan_fine(self, q_from, q_to, check, lo, hi, limit: float, seed: int, leave, arrive, st: dict
+                   ) -> Optional[list[np.ndarray]]:
+        """A path grazed between the planning samples: plan again with the fine spacing throughout."""
+        res, ang = self.collision.resolution / FINE, self.collision.angle_step / FINE
+
+        def seg_fine(a, b) -> bool:
+            return check.segment_free(a, b, res, ang)
+
+        def interior_fine(a, b) -> bool:
+            return check.segment_free(a, b, res, ang, ends=False)
+
+        path = plan_joint_path(q_from, q_to, check.is_free, seg_fine, lo, hi, limit, seed + 1,
+                               via=self.via_candidates(q_from, q_to, leave, arrive), stats=st,
+                               segment_interior=interior_fine)
+        st["status"] = f"{st.get('status', '')} (re-planned at the fine spacing)"
         return path
 
     def _query_seed(self, q_from, q_to, scene: Scene) -> int:
