@@ -314,6 +314,9 @@ def test_finer_recheck_of_a_known_free_segment_checks_only_new_samples(fixed_cel
         assert w.segment_free(a, b, res, ang)  # missed at the planning spacing
         assert not w.segment_free(a, b, *fine, include_ends=False)  # only the new samples asked
         w.set_built([1])
+        # a new scene: nothing known, unless the caller says so (a cached path): the graze is caught either way
+        assert not w.segment_free(a, b, *fine, include_ends=False, checked_at=(res, ang))
+        w.set_built([1])
         assert not w.segment_free(a, b, *fine)
 
 

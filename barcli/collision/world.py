@@ -64,8 +64,10 @@ NOZZLE_LINK = "tool_nozzle_tip"
 WORLD_LINK = "barcli_world"
 MEASURE_RANGE = 0.01  # m: exact mode reports every pair closer than this (at least 2 x clearance)
 # m: an element being printed stands piece by piece, the pieces printed completely (the one the nozzle is
-# printing is left out: it lies within PIECE_LENGTH behind the TCP, where only the nozzle tip reaches)
+# printing is left out: it lies within PIECE_LENGTH behind the TCP, where only the nozzle tip reaches).
+# Every piece is this long (they overlap a little), so one set of bodies serves every element of a radius
 PIECE_LENGTH = 0.002
+POOL_SPARE = 4  # piece bodies kept beyond the element's own count
 # the planner keeps this much more than the clearance (fraction of it) at its samples, so that between
 # them, where barcli check samples, at least the clearance is left (a body passing an edge 1 mm away
 # comes 0.6 mm closer between samples 2.5 mm apart, the planner's fine re-check spacing)
@@ -142,6 +144,7 @@ class CollisionWorld:
         self._free_at: dict[tuple, set[int]] = {}  # segment and scene version -> sample counts found free
         self._pieces: dict[int, list[tuple[int, float, float]]] = {}  # element -> (body, from, to) along its axis
         self._pieces_on: set[int] = set()
+        self._piece_pool: dict[float, list[int]] = {}  # bar radius -> piece bodies (PIECE_LENGTH long), reused
         self._pieces_shown: tuple = (None, -1)  # the pieces list shown and how many of it stand
         self._printing: dict[tuple, tuple] = {}  # (element, print start) -> its axis start, direction, pieces, ends
         self._mesh_static: list[int] = []
@@ -633,46 +636,62 @@ class CollisionWorld:
             if forward:
                 return twin
         L = float(np.linalg.norm(e - s))
-        n = len(twin)
-        out = [(twin[n - 1 - i][0], L * i / n, L * (i + 1) / n) for i in range(n)]
+        out = [(body, L - b, L - a) for body, a, b in reversed(twin)]
         self._pieces[key] = out
         return out
 
     def _make_pieces(self, element: int) -> list[tuple[int, float, float]]:
-        """Create an element's pieces, numbered from its axis start (``_pieces[element]``)."""
-        # one element's pieces at a time: every body in the world costs each collision query its
-        # bounding-box update, so the pieces of the element printed before are removed
+        """An element's pieces, numbered from its axis start (``_pieces[element]``): ceil(L / PIECE_LENGTH)
+        cylinders PIECE_LENGTH long, evenly spaced from end to end (overlapping a little), so that the
+        pieces ending before a point along the axis cover everything but the last PIECE_LENGTH before it.
+
+        One element's pieces at a time (every body in the world costs each query its bounding-box
+        update): the bodies of the element printed before are moved here, not made anew (PyBullet takes
+        0.4 ms to make a body, 2 us to move one)."""
         self._show_pieces(None, 0.0)
-        removed: set[int] = set()
-        for old in self._pieces.values():
-            for body, _, _ in old:
-                if body in removed:
-                    continue
-                removed.add(body)
-                pb.removeBody(body, physicsClientId=self._cid)
-                self._names.pop((body, -1), None)
-                self._body_element.pop(body, None)
-                self._aabb.pop(body, None)
         self._pieces.clear()
         self._printing.clear()
         bar = self.network.bar(element)
         p0, p1 = (np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float))
         L = float(np.linalg.norm(p1 - p0))
-        n = max(1, int(math.ceil(L / PIECE_LENGTH)))
-        k = self.inflate
+        c, k = self._cid, self.inflate
+        if L < PIECE_LENGTH:  # a stub: one piece of its own length
+            radius, length, n = float(bar.radius), L, 1
+        else:
+            radius, length, n = float(bar.radius), PIECE_LENGTH, max(1, int(math.ceil(L / PIECE_LENGTH)))
+        key = radius if length == PIECE_LENGTH else -1.0 - radius  # stubs never share the pool
+        for other in [r for r in self._piece_pool if r != key]:  # one radius's bodies in the world at a time
+            for body in self._piece_pool.pop(other):
+                self._remove_body(body)
+        pool = self._piece_pool.setdefault(key, [])
+        if key < 0:
+            for body in pool:
+                self._remove_body(body)
+            pool.clear()
+        if len(pool) < n:
+            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=radius + k, height=length + 2 * k, physicsClientId=c)
+            made = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, physicsClientId=c,
+                                      batchPositions=[[FAR, FAR, FAR]] * (n - len(pool)))
+            for body in (made if isinstance(made, (list, tuple)) else (made,)):
+                pb.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=c)
+                pool.append(body)
+        spacing = (L - length) / (n - 1) if n > 1 else 0.0
+        starts = [spacing * i for i in range(n)]
+        T = bar_frames(np.array([p0 + (p1 - p0) * (a / L) for a in starts]),
+                       np.array([p0 + (p1 - p0) * ((a + length) / L) for a in starts])) @ _BAR_TO_CYL
         out = []
-        for i in range(n):
-            a, b = L * i / n, L * (i + 1) / n
-            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=bar.radius + k, height=(b - a) + 2 * k,
-                                          physicsClientId=self._cid)
-            T = bar_frame(p0 + (p1 - p0) * (a / L), p0 + (p1 - p0) * (b / L))
-            pos, orn = pose(T @ _BAR_TO_CYL)
-            body = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=pos, baseOrientation=orn,
-                                      physicsClientId=self._cid)
-            pb.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=self._cid)
+        for body, a, at, q in zip(pool, starts, T[:, :3, 3].tolist(), quaternions(T[:, :3, :3]).tolist()):
+            pb.resetBasePositionAndOrientation(body, at, q, physicsClientId=c)
             self._names[(body, -1)] = f"element {element}"
             self._body_element[body] = element
-            out.append((body, a, b))
+            self._aabb.pop(body, None)
+            out.append((body, a, a + length))
+        while len(pool) > n + POOL_SPARE:  # a few spare bodies kept, parked, for a longer element
+            self._remove_body(pool.pop())
+        for body in pool[n:]:
+            pb.resetBasePositionAndOrientation(body, [FAR, FAR, FAR], [0.0, 0.0, 0.0, 1.0], physicsClientId=c)
+            self._body_element.pop(body, None)
+        self._geometry_changes += 1
         self._pieces[element] = out
         return out
 
@@ -1044,20 +1063,24 @@ class CollisionWorld:
 
     def segment_free(self, q1: Sequence[float], q2: Sequence[float], resolution: float = DEFAULT_RESOLUTION,
                      angle_step: float = DEFAULT_ANGLE_STEP, ignore_elements: Sequence[int] = (),
-                     include_ends: bool = True) -> bool:
+                     include_ends: bool = True, checked_at: Optional[tuple[float, float]] = None) -> bool:
         """Is the straight joint-space segment free? Checked at ``segment_steps`` intervals (<= 1 cm of TCP
         and held-bar travel, <= 1 deg per joint by default), midpoints first.
 
         A segment found free in this very scene (same configurations, nothing changed since) at a
         coarser spacing is re-checked at the new samples only: they are laid to contain the ones known
         free, bit for bit (a multiple of their count, never fewer than the spacing asks). Planning
-        re-checks every accepted motion and transit FINE-times finer, so this saves a fifth."""
+        re-checks every accepted motion and transit FINE-times finer, so this saves a fifth.
+        ``checked_at`` (resolution, angle_step): the caller knows the segment free at that spacing in a
+        scene equal to the one shown (e.g. a cached path), though the world has shown others since."""
         a = np.asarray(q1, dtype=float)
         b = np.asarray(q2, dtype=float)
         n, T = self._steps_of(a, b, resolution, angle_step)
         ign = tuple(ignore_elements)
         key = (a.tobytes(), b.tobytes(), ign, self._scene_version)
         known = self._free_at.get(key, ())
+        if checked_at is not None:
+            known = {*known, self._steps_of(a, b, *checked_at)[0]}
         if any(x >= n for x in known):  # found free at this spacing or a finer one
             order: tuple[int, ...] = ()
         else:

@@ -189,13 +189,16 @@ class SceneChecker:
         return bool(svc.world.is_free(q))
 
     def segment_free(self, qa: np.ndarray, qb: np.ndarray, resolution: Optional[float] = None,
-                     angle_step: Optional[float] = None, ignore: Sequence[int] = (), ends: bool = True) -> bool:
+                     angle_step: Optional[float] = None, ignore: Sequence[int] = (), ends: bool = True,
+                     checked_at: Optional[tuple[float, float]] = None) -> bool:
         """Is the joint-space segment ``qa``-``qb`` free, checked every ``resolution`` m / ``angle_step`` rad?
-        ``ends``: its two configurations too (False: checked in this scene already)."""
+        ``ends``: its two configurations too (False: checked in this scene already); ``checked_at``: a
+        spacing it is known free at in this scene (``CollisionWorld.segment_free``)."""
         svc = self.service
         svc.stats.collision_checks += 1
         svc.show(self.scene)
         return bool(svc.world.segment_free(qa, qb, ignore_elements=tuple(ignore),
                                            resolution=resolution or svc.resolution,
-                                           angle_step=angle_step or svc.angle_step, include_ends=ends))
+                                           angle_step=angle_step or svc.angle_step, include_ends=ends,
+                                           checked_at=checked_at))
 

@@ -75,7 +75,7 @@ class TransitPlanner:
         if key in self._results:
             path, status, tried, fine_ok = self._results[key]
             if path is not None and fine and not fine_ok:  # found by a reachability test: re-checked now
-                if self._fine_free(path, check):
+                if self._fine_free(path, check, known=True):
                     self._results[key] = (path, status, tried, True)
                 else:
                     path = self._plan_fine(q_from, q_to, check, lo, hi, limit, seed, leave, arrive, st)
@@ -124,11 +124,14 @@ class TransitPlanner:
             (sorted(scene.built), None if scene.held is None else scene.held.element)).encode()
         return zlib.crc32(blob, self.seed & 0xFFFFFFFF)
 
-    def _fine_free(self, path: Sequence[np.ndarray], check) -> bool:
-        """Every segment of ``path`` free at ``FINE``-times finer spacing (every segment was found free at the
-        planning spacing in this scene as the path was planned: the world checks only the new samples)."""
+    def _fine_free(self, path: Sequence[np.ndarray], check, known: bool = False) -> bool:
+        """Every segment of ``path`` free at ``FINE``-times finer spacing. Every segment was found free at
+        the planning spacing in this scene as the path was planned, so only the new samples are checked:
+        the world knows that while it shows the scene still, ``known`` says so for a cached path."""
         res, ang = self.collision.resolution / FINE, self.collision.angle_step / FINE
-        return all(check.segment_free(a, b, res, ang, ends=False) for a, b in zip(path[:-1], path[1:]))
+        at = (self.collision.resolution, self.collision.angle_step) if known else None
+        return all(check.segment_free(a, b, res, ang, ends=False, checked_at=at)
+                   for a, b in zip(path[:-1], path[1:]))
 
     def joint_bounds(self, q_from: np.ndarray, q_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sampling bounds: the joint limits, with joints of more than one turn narrowed to +-pi around the query."""
@@ -199,9 +202,11 @@ class _ShownChecker(SceneChecker):
         return bool(self._world.is_free(q))
 
     def segment_free(self, qa: np.ndarray, qb: np.ndarray, resolution: Optional[float] = None,
-                     angle_step: Optional[float] = None, ignore=(), ends: bool = True) -> bool:
+                     angle_step: Optional[float] = None, ignore=(), ends: bool = True,
+                     checked_at: Optional[tuple[float, float]] = None) -> bool:
         svc = self.service
         svc.stats.collision_checks += 1
         return bool(self._world.segment_free(qa, qb, ignore_elements=tuple(ignore),
                                              resolution=resolution or svc.resolution,
-                                             angle_step=angle_step or svc.angle_step, include_ends=ends))
+                                             angle_step=angle_step or svc.angle_step, include_ends=ends,
+                                             checked_at=checked_at))
