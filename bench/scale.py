@@ -3,6 +3,10 @@
     python bench/scale.py [--kinds lattice,shell,tower] [--sizes 100,200,400,700,1000] [--no-motion]
                           [--heuristic stiffplan] [--time-limit 600] [--seed 0]
                           [--plot docs/scale_extrusion.png | --no-plot] [--json FILE]
+    python bench/scale.py --replot FILE.json [FILE.json ...] [--plot PNG]
+
+``--replot``: no planning; the rows of ``--json`` files (e.g. one per kind, run as two processes on
+two cores) tabled and drawn together.
 
 The frames are ``barcli.examples.synthetic_extrusion`` (RSS 2020 benchmark kind: PLA, 3 mm filament,
 nodes shared, grounded on the build plate, printable by construction) in the IRB 120 extruder cell
@@ -118,6 +122,29 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
     write_atomic(path, buf.getvalue())
 
 
+def replot(files: list[Path], out: Path) -> int:
+    """Table and plot the rows of ``--json`` files together (exit 2 on a file that is not one)."""
+    rows, modes = [], set()
+    for f in files:
+        try:
+            doc = json.loads(f.read_text())
+            rows.extend(doc["rows"])
+            modes.add((doc["mode"], doc["heuristic"]))
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            print(f"bench/scale.py: {f} is not a --json file of this script ({type(e).__name__}: {e})", file=sys.stderr)
+            return 2
+    if len(modes) != 1:
+        print(f"bench/scale.py: the files mix runs ({sorted(modes)}); replot one mode and heuristic", file=sys.stderr)
+        return 2
+    (mode, heuristic), = modes
+    print(HEADER)
+    for r in rows:
+        print(row(r))
+    plot(rows, out, f"synthetic extrusion frames, {mode}, {heuristic}, one process per kind")
+    print(f"wrote {out}")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--kinds", default="lattice,shell,tower", help="comma-separated: lattice, shell, tower")
@@ -129,10 +156,14 @@ def main(argv=None) -> int:
     ap.add_argument("--plot", type=Path, default=DEFAULT_PLOT, help="PNG written at the end")
     ap.add_argument("--no-plot", action="store_true")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
+    ap.add_argument("--replot", type=Path, nargs="+", default=None, metavar="JSON",
+                    help="no planning: table and plot the rows of these --json files together")
     try:
         args = ap.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)
+    if args.replot:
+        return replot(args.replot, args.plot)
     from barcli.errors import BarcliError
     from barcli.examples import SYNTHETIC_KINDS
     from barcli.search.heuristics import HEURISTICS

@@ -320,6 +320,42 @@ def test_finer_recheck_of_a_known_free_segment_checks_only_new_samples(fixed_cel
         assert not w.segment_free(a, b, *fine)
 
 
+def test_printed_pieces_and_built_bars_keep_their_own_bodies_as_ids_are_reused() -> None:
+    """Printing short then long elements while bars leave and join the partial structure (PyBullet hands
+    the ids of removed bodies to new ones): every piece stands on its element's axis, PIECE_LENGTH
+    long, the pieces cover the axis end to end, and every built bar's body still stands at its place."""
+    from barcli.collision.bullet import pb
+    from barcli.collision.world import PIECE_LENGTH
+
+    cell = load_cell("abb_irb120_3_58/extruder")
+    bars = [((0.30 + 0.01 * i, -0.05, 0.02), (0.30 + 0.01 * i, 0.05, 0.02), 0.0015) for i in range(8)]
+    bars += [((0.30, 0.10, 0.02), (0.30, 0.10, 0.02 + 0.03 * (k + 1)), 0.0015) for k in range(3)]  # 3, 6, 9 cm
+    net = network(bars)
+    with CollisionWorld(cell, net) as w:
+        def centre(b):
+            lo, hi = pb.getAABB(b, -1, physicsClientId=w._cid)
+            return (np.array(lo) + np.array(hi)) / 2
+
+        for built, printed in (([0, 1, 2, 3, 4, 5, 6, 7], 8), ([0, 1], 9), ([0, 1, 2, 3, 4, 5], 10), ([], 8)):
+            w.set_built(built)
+            bar = net.bar(printed)
+            s0, s1 = np.array(bar.axis.start), np.array(bar.axis.end)
+            pieces = w._element_pieces(printed, s0)
+            L = float(np.linalg.norm(s1 - s0))
+            assert len(pieces) == math.ceil(L / PIECE_LENGTH)
+            assert pieces[0][1] == 0.0 and pieces[-1][2] == pytest.approx(L, abs=1e-12)
+            assert all(a1 < a2 <= b1 + 1e-12 for (_, a1, b1), (_, a2, _) in zip(pieces, pieces[1:]))  # no gap
+            for body, a, b in pieces:
+                assert b - a == pytest.approx(PIECE_LENGTH)
+                assert np.allclose(centre(body), s0 + (s1 - s0) * ((a + b) / 2 / L), atol=1e-9)
+            for e in built:
+                (body,) = w._active[e]
+                assert np.allclose(centre(body), np.mean([net.bar(e).axis.start, net.bar(e).axis.end], axis=0),
+                                   atol=1e-9)
+            ids = [body for body, _, _ in pieces] + [w._active[e][0] for e in built]
+            assert len(set(ids)) == len(ids)
+
+
 def test_persistent_world_agrees_with_fresh_worlds(shared_cases) -> None:
     """Many queries on one world give the answers of a new world per query (no stale contacts)."""
     from barcli.importers import import_file, place_network

@@ -123,6 +123,15 @@ def test_bench_scale_plans_a_subset_prints_the_row_and_writes_the_plot(repo_root
     assert 0 < got[0]["cpu_s"] and got[0]["cpu_s_per_element"] == pytest.approx(got[0]["cpu_s"] / 30)
     assert "| tower | 30 | 30 | yes |" in r.stdout
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the rows drawn again from the file, no planning; a file that is not one refused in a line
+    again = tmp_path / "again.png"
+    r = subprocess.run([sys.executable, str(repo_root / "bench" / "scale.py"), "--replot", str(rows), "--plot",
+                        str(again)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 0 and "| tower | 30 | 30 | yes |" in r.stdout, r.stderr
+    assert again.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = subprocess.run([sys.executable, str(repo_root / "bench" / "scale.py"), "--replot", str(plot)],
+                       capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 2 and "not a --json file" in r.stderr and "Traceback" not in r.stderr
 
 
 @pytest.mark.parametrize("args, word", [(["--sizes", "100,x"], "--sizes"), (["--kinds", "dome"], "dome"),

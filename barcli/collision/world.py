@@ -670,9 +670,11 @@ class CollisionWorld:
             pool.clear()
         if len(pool) < n:
             sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=radius + k, height=length + 2 * k, physicsClientId=c)
-            made = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, physicsClientId=c,
-                                      batchPositions=[[FAR, FAR, FAR]] * (n - len(pool)))
-            for body in (made if isinstance(made, (list, tuple)) else (made,)):
+            # one by one: createMultiBody's batchPositions reports consecutive ids, which PyBullet's reuse of
+            # removed bodies' ids breaks
+            while len(pool) < n:
+                body = pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=sid, basePosition=[FAR, FAR, FAR],
+                                          physicsClientId=c)
                 pb.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=c)
                 pool.append(body)
         spacing = (L - length) / (n - 1) if n > 1 else 0.0
