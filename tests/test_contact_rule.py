@@ -95,6 +95,20 @@ def test_transfer_into_a_joined_bars_joint_zone_is_rejected(cell) -> None:
         assert near and near[0].distance == pytest.approx(0.0015, abs=2e-6)
 
 
+def _axis_slide(mp, req: PlanRequest, grasp_T: np.ndarray, release) -> tuple[list, int]:
+    """Configurations (start first) of the slide of B along its own axis onto its release pose
+    ``release``, built the way the process builds approaches, and how many are its approach phase."""
+    x = np.array(B[1]) - np.array(B[0])
+    x /= np.linalg.norm(x)
+    slide = ApproachPath(0, -req.approach_distance * x, np.zeros(3))
+    T_final = bar_frame(np.asarray(B[0]), np.asarray(B[1]))
+    app_poses, ins_poses = slide.split_poses(T_final, 0.2, req.insertion_length)
+    tcp = [P @ np.linalg.inv(grasp_T) for P in app_poses + ins_poses[1:]]
+    confs, why = mp.reach.follow(tcp[::-1], release)
+    assert confs is not None, why
+    return confs[::-1], len(app_poses)
+
+
 def test_sliding_approach_is_rejected_and_a_separating_approach_is_found(cell) -> None:
     """Placing B on A: sliding in along B's own axis keeps the bars touching for the whole approach, so
     its approach phase (before the last insertion_length) breaks the clearance and is refused; the
@@ -126,14 +140,7 @@ def test_sliding_approach_is_rejected_and_a_separating_approach_is_found(cell) -
         assert travel <= req.insertion_length + 1e-6
         assert abs(_gap(*axis_at(ins.configs[-1]), *A)) < 1e-6  # it ends touching A, at its design pose
         # the slide along the axis, built the way the process builds approaches, is refused in its approach phase
-        slide = ApproachPath(0, -req.approach_distance * x, np.zeros(3))
-        T_final = bar_frame(np.asarray(B[0]), np.asarray(B[1]))
-        app_poses, ins_poses = slide.split_poses(T_final, 0.2, req.insertion_length)
-        tcp = [P @ np.linalg.inv(grasp_T) for P in app_poses + ins_poses[1:]]
-        confs, why = mp.reach.follow(tcp[::-1], ins.configs[-1])
-        assert confs is not None, why
-        confs = confs[::-1]
-        n_app = len(app_poses)
+        confs, n_app = _axis_slide(mp, req, grasp_T, ins.configs[-1])
         slide_app = Motion("place", "approach", confs[:n_app], held=True, tool_on=True)
         slide_ins = Motion("place", "insert", confs[n_app - 1:], held=True, tool_on=True, contact=Contact("insert", 1))
         assert _gap(*axis_at(confs[n_app - 1]), *A) == pytest.approx(0.0, abs=1e-6)  # still touching there
@@ -178,17 +185,10 @@ def test_check_rejects_an_insert_phase_longer_than_insertion_length(cell) -> Non
         assert ep is not None, mp.failure_reason(1)
         place = [m for m in ep.motions if m.template == "place"]
         grasp_T = ep.grasp_T
-        x = np.array(B[1]) - np.array(B[0])
-        x /= np.linalg.norm(x)
-        slide = ApproachPath(0, -req.approach_distance * x, np.zeros(3))
-        T_final = bar_frame(np.asarray(B[0]), np.asarray(B[1]))
-        app_poses, ins_poses = slide.split_poses(T_final, 0.2, req.insertion_length)
-        tcp = [P @ np.linalg.inv(grasp_T) for P in app_poses + ins_poses[1:]]
-        confs, why = mp.reach.follow(tcp[::-1], place[1].configs[-1])
-        assert confs is not None, why
+        confs, _ = _axis_slide(mp, req, grasp_T, place[1].configs[-1])
         names = list(mp.joint_names)
     assert req.approach_distance == pytest.approx(0.07) and req.insertion_length == pytest.approx(0.01)
-    whole = Motion("place", "insert", confs[::-1], held=True, tool_on=True, contact=Contact("insert", 1))
+    whole = Motion("place", "insert", confs, held=True, tool_on=True, contact=Contact("insert", 1))
     report = check_plan(_pair_plan(_timed([whole], names, 1, grasp_T), req), net, cell, deformation=False)
     assert report.kinds() == {"insertion"}, [p.line() for p in report.problems]  # the contacts themselves pass
     (bad,) = report.problems

@@ -144,7 +144,7 @@ class CollisionWorld:
         self._free_at: dict[tuple, set[int]] = {}  # segment and scene version -> sample counts found free
         self._pieces: dict[int, list[tuple[int, float, float]]] = {}  # element -> (body, from, to) along its axis
         self._pieces_on: set[int] = set()
-        self._piece_pool: dict[float, list[int]] = {}  # bar radius -> piece bodies (PIECE_LENGTH long), reused
+        self._piece_pool: dict[tuple, list[int]] = {}  # (bar radius, piece length) -> piece bodies, reused
         self._pieces_shown: tuple = (None, -1)  # the pieces list shown and how many of it stand
         self._printing: dict[tuple, tuple] = {}  # (element, print start) -> its axis start, direction, pieces, ends
         self._mesh_static: list[int] = []
@@ -530,9 +530,7 @@ class CollisionWorld:
             mine[k] = b
             self._body_element[b] = element
             self._names[(b, -1)] = f"element {element}"
-        at = p.memo.get("pose")
-        if at is None:
-            at = p.memo["pose"] = pose(bar_frame(p.start, p.end) @ _BAR_TO_CYL)  # design length centred on the chord
+        at = p.memo["pose"]  # set_built computes the poses of a partial structure's bars at once
         pb.resetBasePositionAndOrientation(b, at[0], at[1], physicsClientId=c)
         self._chord[b] = (np.asarray(p.start, dtype=float), np.asarray(p.end, dtype=float))
         self._aabb.pop(b, None)
@@ -655,21 +653,16 @@ class CollisionWorld:
         p0, p1 = (np.asarray(bar.axis.start, dtype=float), np.asarray(bar.axis.end, dtype=float))
         L = float(np.linalg.norm(p1 - p0))
         c, k = self._cid, self.inflate
-        if L < PIECE_LENGTH:  # a stub: one piece of its own length
-            radius, length, n = float(bar.radius), L, 1
-        else:
-            radius, length, n = float(bar.radius), PIECE_LENGTH, max(1, int(math.ceil(L / PIECE_LENGTH)))
-        key = radius if length == PIECE_LENGTH else -1.0 - radius  # stubs never share the pool
-        for other in [r for r in self._piece_pool if r != key]:  # one radius's bodies in the world at a time
+        # a stub shorter than PIECE_LENGTH is one piece of its own length
+        length, n = (L, 1) if L < PIECE_LENGTH else (PIECE_LENGTH, int(math.ceil(L / PIECE_LENGTH)))
+        key = (float(bar.radius), length)
+        for other in [r for r in self._piece_pool if r != key]:  # one shape's bodies in the world at a time
             for body in self._piece_pool.pop(other):
                 self._remove_body(body)
         pool = self._piece_pool.setdefault(key, [])
-        if key < 0:
-            for body in pool:
-                self._remove_body(body)
-            pool.clear()
         if len(pool) < n:
-            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=radius + k, height=length + 2 * k, physicsClientId=c)
+            sid = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=key[0] + k, height=length + 2 * k,
+                                          physicsClientId=c)
             # one by one: createMultiBody's batchPositions reports consecutive ids, which PyBullet's reuse of
             # removed bodies' ids breaks
             while len(pool) < n:
@@ -1072,7 +1065,7 @@ class CollisionWorld:
         A segment found free in this very scene (same configurations, nothing changed since) at a
         coarser spacing is re-checked at the new samples only: they are laid to contain the ones known
         free, bit for bit (a multiple of their count, never fewer than the spacing asks). Planning
-        re-checks every accepted motion and transit FINE-times finer, so this saves a fifth.
+        re-checks every accepted motion and transit FINE-times finer: a quarter of those samples are known.
         ``checked_at`` (resolution, angle_step): the caller knows the segment free at that spacing in a
         scene equal to the one shown (e.g. a cached path), though the world has shown others since."""
         a = np.asarray(q1, dtype=float)
@@ -1083,14 +1076,16 @@ class CollisionWorld:
         known = self._free_at.get(key, ())
         if checked_at is not None:
             known = {*known, self._steps_of(a, b, *checked_at)[0]}
-        if any(x >= n for x in known):  # found free at this spacing or a finer one
-            order: tuple[int, ...] = ()
+        if not known:
+            order: tuple[int, ...] = _bisection_order(n)
+        elif max(known) >= n:  # found free at this spacing or a finer one
+            order = ()
         else:
-            n_known = max((x for x in known if x < n), default=1)
+            n_known = max(known)
             m = -(-n // n_known)
             if m * n_known != n:
                 n, T = m * n_known, None  # the TCP poses measured were of other samples
-            order = tuple(k for k in _bisection_order(n) if k % m) if m > 1 else _bisection_order(n)
+            order = _new_samples_order(n, m)
         if include_ends:
             order = (0, n) + order
         d = b - a
@@ -1279,6 +1274,12 @@ def _bisection_order(n: int) -> tuple[int, ...]:
             nxt.append((mid, hi))
         queue = nxt
     return tuple(out)
+
+
+@lru_cache(maxsize=4096)
+def _new_samples_order(n: int, m: int) -> tuple[int, ...]:
+    """``_bisection_order(n)`` without every m-th sample (those of n / m samples, known already)."""
+    return tuple(k for k in _bisection_order(n) if k % m)
 
 
 def quaternions(R: np.ndarray) -> np.ndarray:

@@ -78,7 +78,8 @@ class TransitPlanner:
                 if self._fine_free(path, check, known=True):
                     self._results[key] = (path, status, tried, True)
                 else:
-                    path = self._plan_fine(q_from, q_to, check, lo, hi, limit, seed, leave, arrive, st)
+                    path = self._plan_fine(q_from, q_to, check, lo, hi, limit, seed,
+                                           self.via_candidates(q_from, q_to, leave, arrive), st)
                     self._results[key] = (path, st.get("status", ""), limit, True)
                     return path
             if path is not None or tried >= limit:  # a failure is final only for a budget no larger
@@ -97,12 +98,12 @@ class TransitPlanner:
         path = plan_joint_path(q_from, q_to, check.is_free, check.segment_free, lo, hi, limit, seed, via=via, stats=st,
                                segment_interior=interior, coarse_interior=interior_coarse)
         if path is not None and fine and not self._fine_free(path, check):
-            path = self._plan_fine(q_from, q_to, check, lo, hi, limit, seed, leave, arrive, st)
+            path = self._plan_fine(q_from, q_to, check, lo, hi, limit, seed, via, st)
         self._results[key] = (path, st.get("status", ""), limit, fine)
         self.stats.time_in["transfer" if held is not None else "transit"] += time.perf_counter() - t0
         return path
 
-    def _plan_fine(self, q_from, q_to, check, lo, hi, limit: float, seed: int, leave, arrive, st: dict
+    def _plan_fine(self, q_from, q_to, check, lo, hi, limit: float, seed: int, via, st: dict
                    ) -> Optional[list[np.ndarray]]:
         """A path grazed between the planning samples: plan again with the fine spacing throughout."""
         res, ang = self.collision.resolution / FINE, self.collision.angle_step / FINE
@@ -113,8 +114,7 @@ class TransitPlanner:
         def interior_fine(a, b) -> bool:
             return check.segment_free(a, b, res, ang, ends=False)
 
-        path = plan_joint_path(q_from, q_to, check.is_free, seg_fine, lo, hi, limit, seed + 1,
-                               via=self.via_candidates(q_from, q_to, leave, arrive), stats=st,
+        path = plan_joint_path(q_from, q_to, check.is_free, seg_fine, lo, hi, limit, seed + 1, via=via, stats=st,
                                segment_interior=interior_fine)
         st["status"] = f"{st.get('status', '')} (re-planned at the fine spacing)"
         return path
