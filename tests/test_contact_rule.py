@@ -288,3 +288,37 @@ def test_plan_made_under_the_old_rule_fails_check_with_step_phase_bodies_and_dep
     # the per-step minimum clearance says the same: below 1 mm where the problems are
     low = {c["step"]: c["min_clearance_m"] for c in report.clearances}
     assert all(low[p.step] is not None and low[p.step] < 0.001 for p in bad)
+
+
+def test_segment_checks_while_printing_agree_with_their_samples_one_by_one() -> None:
+    """The planner checks a segment of a print by its samples in one pass (the part printed so far set
+    from batched FK of the samples); each answer must be the one of asking every sample on its own. The
+    hot-end leant 60 deg back over the line it prints: once 5 mm are printed its heater dips into them, so
+    the first centimetre of the print has free and blocked segments, and pieces switch on inside a segment."""
+    cell = load_cell("abb_irb120_3_58/extruder")
+    net = _extrusion_line()
+    start = (0.35, -0.05, LIFT)
+    with MotionPlanner(cell, net, PlanRequest(process="extrusion")) as mp:
+        d = np.array([0.0, 1.0, 0.0])
+        away = np.cos(np.radians(60.0)) * np.array([0, 0, 1.0]) - np.sin(np.radians(60.0)) * d
+        T0 = np.eye(4)
+        T0[:3, :3] = ToolOrientation(0, away, 0.0).rotation()
+        T0[:3, 3] = start
+        confs, why = mp.reach.follow(linear_poses(T0, d * 0.01, 0.002), mp.kin.ik(T0)[0])
+        assert confs is not None, why
+    res, ang = 0.0004, np.radians(0.2)
+    with CollisionWorld(cell, net) as w:
+        w.set_built([])
+        printing = Contact("nozzle", 0, printing_from=start)
+        got, one_by_one, steps = [], [], []
+        # last segment first: what was printed at the configuration checked before is never what a
+        # segment's samples see
+        for a, b in reversed(list(zip(confs, confs[1:]))):
+            w.set_contact(printing)  # a new scene each time: nothing known about the segment
+            got.insert(0, w.segment_free(a, b, res, ang))
+            n = w.segment_steps(a, b, res, ang)
+            steps.append(n)
+            one_by_one.insert(0, all(w.is_free(a + (b - a) * (k / n)) for k in range(n + 1)))
+        assert got == one_by_one
+        assert got[:2] == [True, True] and got[2:] == [False] * 3, got
+        assert min(steps) >= 5  # pieces 2 mm long, samples 0.4 mm apart: pieces switch on inside a segment

@@ -1089,7 +1089,7 @@ class CollisionWorld:
         if include_ends:
             order = (0, n) + order
         d = b - a
-        if self.exact or self._synth_track or self._contact.printing_from is not None:
+        if self.exact or self._synth_track:
             free = all(self.is_free(a + d * (k / n), ign) for k in order)
         else:
             free = self._samples_free(a, d, n, order, ign, T)
@@ -1104,8 +1104,8 @@ class CollisionWorld:
         """``is_free`` of the samples ``a + d * (k / n)`` for k in ``order`` (the same configurations, bit for
         bit) with less work per sample: the configurations made together, and the held bar's poses
         from the TCP poses ``T`` of the samples (``_steps_of``; else from FK of the samples left once
-        ``FEW_SAMPLES`` are free, before that from PyBullet's flange frame). Planner mode, no track or
-        printing."""
+        ``FEW_SAMPLES`` are free, before that from PyBullet's flange frame); while printing, the part
+        printed so far from the same TCP poses (else batched FK). Planner mode, no track."""
         c, robot, jidx, token = self._cid, self.robot, self._joint_idx, self._scene_token
         held = self._held
         body = self._moving[held] if held is not None else None
@@ -1115,6 +1115,9 @@ class CollisionWorld:
         Q = a + d * (ks / n)[:, None]
         rows = Q.tolist()
         pos = orn = None
+        printing = None  # TCP poses of the samples, while an element is being printed
+        if m and self._contact.printing_from is not None:
+            printing = T[np.array(order)] if T is not None else self.kin.fk_many(Q)
         for j in range(m):
             q = Q[j]
             key = (q.tobytes(), token)
@@ -1135,6 +1138,9 @@ class CollisionWorld:
                 self._q_key = key
                 self._q_tcp = None
                 self._q_axis = None
+                if printing is not None:
+                    self._q_tcp = printing[j]
+                    self._update_printed()
             if self._contacts(ign, True):
                 return False
         return True

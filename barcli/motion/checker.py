@@ -115,8 +115,12 @@ class CollisionService:
         if endpoints_only:
             return ""
         for k in range(n - 1):
+            # every configuration was checked with the checker of the segment that starts there, so a
+            # segment's ends need no second query, but the first segment's far end when the first
+            # configuration has a rule of its own
+            ends = k == 0 and first is not check
             if not (first if k == 0 else check).segment_free(motion.configs[k], motion.configs[k + 1], resolution,
-                                                             angle_step):
+                                                             angle_step, ends=ends):
                 return f"collision between configurations {k} and {k + 1}"
         return ""
 
