@@ -9,7 +9,9 @@ Grasshopper sweep of a small pavilion asks for. Three of the variants cannot be 
 construction (bars that cross or come closer than the clearance without a joint: barcli refuses
 them at once). The same 12 jobs are planned one after another in this process (imports warmed
 first) and then with ``run_batch(workers=N)``, whose time includes starting the LocalCluster. The
-plans of both runs are compared (same sequence, same deformations).
+plans of both runs are compared (same sequence, same deformations). Last, the same jobs go through a
+plain process pool of as many processes (no Dask, imports warmed in each): what two processes on this
+machine can do at best, against which the cluster's speed-up is measured.
 
 Part 2 races the ``default`` portfolio (stiffplan, z, random seeds 1 and 2) on a LocalCluster of
 ``--workers`` processes (start-up included) against the default configuration (stiffplan) and the
@@ -58,8 +60,7 @@ def sequential(jobs: list[Job]) -> tuple[float, dict]:
     """Plan the jobs one after another in this process; returns (seconds, name -> plan or failure text)."""
     from barcli.errors import BarcliError
 
-    # warm the imports (PyBullet, OMPL, FEA) so the sequential time is planning only
-    api.plan(tet_chain_arch(n_tets=1, span=0.5, width=0.12), CELL, {"motion": False})
+    _warm()  # the imports (PyBullet, OMPL, FEA), so the sequential time is planning only
     out = {}
     t0 = time.perf_counter()
     for job in jobs:
@@ -68,6 +69,37 @@ def sequential(jobs: list[Job]) -> tuple[float, dict]:
                                      cell_name=job.cell_name)
         except BarcliError as e:
             out[job.name] = str(e)
+    return time.perf_counter() - t0, out
+
+
+def _warm() -> None:
+    api.plan(tet_chain_arch(n_tets=1, span=0.5, width=0.12), CELL, {"motion": False})
+
+
+def _plan_one(job: Job) -> tuple[str, float]:
+    """One job in a pool process: (status or failure text, planning wall seconds)."""
+    from barcli.errors import BarcliError
+
+    t0 = time.perf_counter()
+    try:
+        status = api.plan(job.design, job.cell, job.request, design_name=job.design_name,
+                          cell_name=job.cell_name).status
+    except BarcliError as e:
+        status = f"failed: {e}"
+    return status, time.perf_counter() - t0
+
+
+def pooled(jobs: list[Job], workers: int) -> tuple[float, dict]:
+    """The jobs on a plain process pool (no Dask): ``workers`` spawned processes, imports warmed in each,
+    one job per submission, as a worker frees up (the same dynamic scheduling a cluster does). Time
+    includes starting the processes. Returns (seconds, name -> (status, planning seconds))."""
+    import multiprocessing as mproc
+    from concurrent.futures import ProcessPoolExecutor
+
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mproc.get_context("spawn"), initializer=_warm) as ex:
+        futures = {job.name: ex.submit(_plan_one, job) for job in jobs}
+        out = {name: f.result() for name, f in futures.items()}
     return time.perf_counter() - t0, out
 
 
@@ -83,9 +115,12 @@ def part_sweep(args) -> None:
     res = run_batch(jobs, folder / "out", workers=args.workers)
     t_par = time.perf_counter() - t0
     print(f"run_batch --workers {args.workers}: {t_par:.1f} s, including the LocalCluster start ({load()})")
-    print(f"speed-up: {t_seq / t_par:.2f}x\n")
-    print("| design | n_tets | span (m) | status | sequential (s) | on the cluster (s) | same plan |")
-    print("|---|---|---|---|---|---|---|")
+    print(f"speed-up: {t_seq / t_par:.2f}x", flush=True)
+    t_pool, pool = pooled(jobs, args.workers)
+    print(f"plain process pool of {args.workers} (no Dask; the machine's own ceiling for these jobs): {t_pool:.1f} s, "
+          f"speed-up {t_seq / t_pool:.2f}x ({load()})\n")
+    print("| design | n_tets | span (m) | status | sequential (s) | on the cluster (s) | in the plain pool (s) | same plan |")
+    print("|---|---|---|---|---|---|---|---|")
     for job, row in zip(jobs, res.rows):
         s = seq[job.name]
         if isinstance(s, str):
@@ -98,9 +133,11 @@ def part_sweep(args) -> None:
                 [st.max_deformation for st in p.steps] == [st.max_deformation for st in s.steps]
             t_s = f"{s.statistics.wall_time:.1f}"
         t_c = f"{row['planning_time']:.1f}" if row["planning_time"] is not None else "-"
+        status_p, t_p = pool[job.name]
+        same = same and (status_p == "solved") == (row["status"] == "solved")
         why = "" if row["status"] == "solved" else f": {row['failure_reason'][:60]}"
         print(f"| {job.name} | {job.parameters['n_tets']} | {job.parameters['span_m']} | {row['status']}{why} | "
-              f"{t_s} | {t_c} | {'yes' if same else 'NO'} |", flush=True)
+              f"{t_s} | {t_c} | {t_p:.1f} | {'yes' if same else 'NO'} |", flush=True)
     print(f"\nsummary: {folder / 'out' / 'summary.html'}\n")
 
 

@@ -351,6 +351,12 @@ def _plan_stopped_once_the_sequence_is_found(design, cell, reached: str, stop: s
             "states": plan.statistics.states_expanded, "steps": len(plan.steps)}
 
 
+def _profiler_enabled() -> bool:
+    import dask
+
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+
 def test_a_stop_reaches_a_member_planning_its_connections(designs):
     """A portfolio member that is joining transits/transfers when the race is decided stops at its next
     query (the connections phase asks the Dask stop event too), not only members still searching."""
@@ -372,6 +378,8 @@ def test_a_stop_reaches_a_member_planning_its_connections(designs):
             assert Event(reached, client=client).wait(120), future.exception() if future.done() else "no motion phase"
             Event(stop, client=client).set()  # what a race does when another member wins
             result = future.result(timeout=120)
+            # the embedded cluster's workers do not sample the planning thread's stack (no dashboard reads it)
+            assert set(client.run(_profiler_enabled).values()) == {False}
     finally:
         cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     # the search had finished (same sequence, as many states as the free run), the connections did not

@@ -71,6 +71,9 @@ def connect(workers: Optional[int] = None, scheduler: Optional[str] = None,
             method = start_worker_processes()
             # the method stays set while the cluster lives: a nanny restarting a dead worker reads it again
             stack.enter_context(dask.config.set({"distributed.worker.multiprocessing-method": method}))
+            # no dashboard reads the workers' statistical profiler, which samples the planning thread's stack
+            # every 10 ms: 4-7 % of every plan's time on a worker (bench/batch.py)
+            stack.enter_context(dask.config.set({"distributed.worker.profile.enabled": False}))
             with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
                 # dashboard on a free port: the default 8787 may be taken by another cluster
                 cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
