@@ -160,9 +160,9 @@ def test_stop_at_every_point_fallback_is_the_sum_of_trapezoids():
     assert np.allclose(np.diff(t), seg, rtol=1e-12)
 
 
-def test_timing_does_not_load_pyplot_and_pyplot_still_works_after():
-    """toppra imports matplotlib.pyplot for plots barcli never draws: a timed path leaves it unloaded
-    (a fresh interpreter), and pyplot imported afterwards is the real module and draws."""
+def test_timing_does_not_load_matplotlib_and_pyplot_still_works_after():
+    """toppra imports matplotlib.pyplot for plots barcli never draws: a timed path leaves matplotlib
+    unloaded (a fresh interpreter), and pyplot imported afterwards is the real module and draws."""
     import subprocess
     import sys
 
@@ -172,7 +172,7 @@ def test_timing_does_not_load_pyplot_and_pyplot_still_works_after():
         "q = np.array([[0.0] * 7, [0.5, -0.3, 0.8, 0.1, 2.0, -1.0, 0.4]])\n"
         "v = np.array([1.0, 3.05, 3.05, 3.05, 4.36, 4.36, 6.28]); a = 4 * v\n"
         "r = time_parameterize(q, v, a)\n"
-        "print('pyplot loaded', 'matplotlib.pyplot' in sys.modules)\n"
+        "print('matplotlib loaded', any(m.split('.')[0] == 'matplotlib' for m in sys.modules))\n"
         "import toppra.algorithm.algorithm as alg\n"
         "import matplotlib; matplotlib.use('Agg')\n"
         "import matplotlib.pyplot as plt\n"
@@ -180,5 +180,5 @@ def test_timing_does_not_load_pyplot_and_pyplot_still_works_after():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert "pyplot loaded False" in out.stdout
+    assert "matplotlib loaded False" in out.stdout
     assert "real module True True" in out.stdout

@@ -134,25 +134,33 @@ def _rest_to_rest_fallback(path: np.ndarray, v: np.ndarray, a: np.ndarray) -> np
     return np.array(t)
 
 
-class _PyplotOnUse(types.ModuleType):
-    """Stands for ``matplotlib.pyplot`` in toppra's namespace: the real module is imported on first use."""
+class _ModuleOnUse(types.ModuleType):
+    """Stands for a module in toppra's namespace (``matplotlib``, ``matplotlib.pyplot``): the real module
+    is imported on first use of one of its names."""
 
     def __getattr__(self, name: str):
-        return getattr(importlib.import_module("matplotlib.pyplot"), name)
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(importlib.import_module(self.__name__), name)
 
 
 def _import_toppra():
-    """``toppra`` without loading ``matplotlib.pyplot``: toppra imports it at import time for plots barcli
-    never draws (0.6-0.8 s CPU of every timed plan). While toppra loads, a stand-in takes pyplot's place
-    in ``sys.modules`` (then removed again, so every other import gets the real module)."""
-    if "toppra" not in sys.modules and "matplotlib.pyplot" not in sys.modules:
-        sys.modules["matplotlib.pyplot"] = _PyplotOnUse("matplotlib.pyplot")
+    """``toppra`` without loading matplotlib: toppra imports ``matplotlib.pyplot`` at import time for
+    plots barcli never draws (1.0-1.2 s CPU of every timed plan, 0.4 s of it matplotlib itself). While
+    toppra loads, stand-ins take the places of ``matplotlib`` and ``matplotlib.pyplot`` in ``sys.modules``
+    (then removed again, so every other import gets the real modules)."""
+    names = ("matplotlib", "matplotlib.pyplot")
+    if "toppra" not in sys.modules and not any(n in sys.modules for n in names):
+        for n in names:
+            sys.modules[n] = _ModuleOnUse(n)
+        sys.modules["matplotlib"].pyplot = sys.modules["matplotlib.pyplot"]
         try:
             import toppra  # noqa: F401
             import toppra.algorithm  # noqa: F401
         finally:
-            if isinstance(sys.modules.get("matplotlib.pyplot"), _PyplotOnUse):
-                del sys.modules["matplotlib.pyplot"]
+            for n in names:
+                if isinstance(sys.modules.get(n), _ModuleOnUse):
+                    del sys.modules[n]
     import toppra
     return toppra
 
