@@ -20,11 +20,10 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ..errors import StructureError
 from ..model import BarNetwork, Connector, Section
+from ..model.neighbours import components, point_pairs_within
 
 MERGE_TOL = 1e-6  # m
 SEGMENT_TOL = 5e-4  # m: points on one bar (or across one joint) closer than this become one node
@@ -73,23 +72,13 @@ class _Points:
         return len(self.xyz) - 1
 
     def merge(self, extra_pairs: list[tuple[int, int]], tol: float) -> np.ndarray:
-        """Representative index (0..k-1) of every point after merging."""
-        from scipy.spatial import cKDTree
-
+        """Representative index (0..k-1) of every point after merging, numbered in order of first
+        appearance (deterministic node numbering)."""
         xyz = np.array(self.xyz)
-        pairs = cKDTree(xyz).query_pairs(tol, output_type="ndarray")
+        pairs = point_pairs_within(xyz, tol)
         if extra_pairs:
-            pairs = np.vstack([pairs.reshape(-1, 2), np.array(extra_pairs)])
-        n = len(xyz)
-        g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)) if len(pairs) else \
-            coo_matrix((n, n))
-        _, label = connected_components(g, directed=False)
-        # relabel in order of first appearance, for deterministic node numbering
-        first = {}
-        out = np.empty(n, dtype=np.int64)
-        for i, lab in enumerate(label):
-            out[i] = first.setdefault(int(lab), len(first))
-        return out
+            pairs = np.vstack([pairs, np.array(extra_pairs, dtype=np.int64).reshape(-1, 2)])
+        return components(len(xyz), pairs)
 
 
 def _connector_of(net: BarNetwork, connector: Connector | None, ra: float, rb: float, bar_material: str):

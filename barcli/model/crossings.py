@@ -4,7 +4,7 @@ In spatial extrusion two filaments printed closer than the sum of their radii fu
 cross, and the peer planner prints such frames: the pair touches by design at the crossing, like
 elements that share a node. ``crossings`` lists those pairs once, as data, for the validator
 (a warning for extrusion, an error for assembly) and for the collision rule (the pair may touch
-within its crossing's zone). ``close_pairs`` is the k-d tree prefilter both use.
+within its crossing's zone). ``close_pairs`` is the grid prefilter both use.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import segment_segment_distances
+from .neighbours import point_pairs_within
 from .network import BarNetwork
 
 
@@ -22,11 +23,9 @@ def close_pairs(P: np.ndarray, Q: np.ndarray, reach: np.ndarray) -> np.ndarray:
 
     Each segment is sampled at the midpoints of pieces no longer than h, so every point of it is
     within h/2 of a sample; two segments closer than reach_i + reach_j therefore have samples
-    closer than that + h, which a k-d tree finds. Returns a superset of the close pairs (an (m, 2)
+    closer than that + h, which a grid of cells finds (``point_pairs_within``). Returns a superset of the close pairs (an (m, 2)
     int array, sorted); cost ~ number of samples, so near-linear in the number of bars.
     """
-    from scipy.spatial import cKDTree
-
     n = len(P)
     if n < 2:
         return np.zeros((0, 2), dtype=np.int64)
@@ -39,8 +38,7 @@ def close_pairs(P: np.ndarray, Q: np.ndarray, reach: np.ndarray) -> np.ndarray:
     frac = (local + 0.5) / np.repeat(k, k)
     samples = P[owner] + (Q - P)[owner] * frac[:, None]
     radius = h + 2.0 * float(reach.max())
-    tree = cKDTree(samples)
-    sp = tree.query_pairs(radius, output_type="ndarray")
+    sp = point_pairs_within(samples, radius)
     if len(sp) == 0:
         return np.zeros((0, 2), dtype=np.int64)
     i, j = owner[sp[:, 0]], owner[sp[:, 1]]

@@ -14,6 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..model import BarNetwork, FailureReport, Plan, PlanRequest, Statistics, Step
+from ..model.neighbours import point_pairs_within
 from ..motion.constructability import Constructability
 from .heuristics import HeuristicContext, make_heuristic
 from .regression import RegressionSearch, SearchOutcome
@@ -63,8 +64,6 @@ def near_elements(network: BarNetwork, distance: float) -> dict[int, frozenset]:
     compared in numpy chunks: no Python loop over sample pairs, which grew with the square of
     the structure's size (6.5 M for a 400-element tower at 0.25 m).
     """
-    from scipy.spatial import cKDTree
-
     ends = network.endpoints()
     ids = [b.id for b in network.bars]
     n_s = 9
@@ -74,7 +73,7 @@ def near_elements(network: BarNetwork, distance: float) -> dict[int, frozenset]:
     spacing = float(np.max(lengths)) / (n_s - 1)
     r = distance + spacing  # closest points lie within spacing/2 of a sample each
     # every sample lies within half its bar's length of the bar's midpoint: a superset of the pairs
-    pairs = cKDTree(ends.mean(axis=1)).query_pairs(r + float(np.max(lengths)), output_type="ndarray")
+    pairs = point_pairs_within(ends.mean(axis=1), r + float(np.max(lengths)))
     close = np.zeros(len(pairs), dtype=bool)
     for k in range(0, len(pairs), NEAR_CHUNK):
         pk = pairs[k:k + NEAR_CHUNK]

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ..model.neighbours import point_pairs_within
 from .design import DesignView
 from .findings import _mm
 from .limits import _MM_HINT, _SMALL_HINT, MAX_COORD, MAX_LENGTH, MAX_RADIUS, MIN_LENGTH, MIN_RADIUS, NODE_TOL
@@ -67,10 +68,8 @@ def check_duplicate_bars(d: DesignView) -> None:
     bars, P, Q = d.net.bars, d.P, d.Q
     if len(bars) < 2:
         return
-    from scipy.spatial import cKDTree
-
     canon = np.where(_lex_less(P, Q)[:, None], np.hstack([P, Q]), np.hstack([Q, P]))
-    for i, j in sorted(cKDTree(canon).query_pairs(NODE_TOL * math.sqrt(2))):
+    for i, j in point_pairs_within(canon, NODE_TOL * math.sqrt(2)).tolist():
         i, j = min(i, j), max(i, j)
         d.dup_pairs.add((i, j))
         d.out.error(f"{d.root}.bars[{j}].axis", f"bar {bars[j].id} lies on top of bar {bars[i].id} (same axis "

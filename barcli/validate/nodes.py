@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..model.neighbours import point_pairs_within
 from .design import DesignView
 from .findings import _ids, _mm
 from .limits import NEAR_NODE_TOL, NODE_TOL
@@ -19,10 +20,8 @@ def check_nodes(d: DesignView) -> None:
         else:
             node_idx[nd.id] = k
     if len(nodes) > 1:
-        from scipy.spatial import cKDTree
-
         NP = np.array([nd.point for nd in nodes], dtype=float)
-        for i, j in sorted(cKDTree(NP).query_pairs(NEAR_NODE_TOL)):
+        for i, j in point_pairs_within(NP, NEAR_NODE_TOL).tolist():
             a, b = nodes[i], nodes[j]
             if a.id == b.id:
                 continue

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import point_segment_distances
+from ..model.neighbours import components
 from .design import DesignView
 from .findings import _ids, _mm
 from .limits import _MM_HINT, NODE_TOL, POINT_TOL
@@ -67,10 +68,4 @@ def check_connectivity(d: DesignView) -> None:
 
 def _components(n: int, edges: np.ndarray) -> np.ndarray:
     """Connected-component label of each of n vertices given undirected edges (m, 2)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    if len(edges) == 0:
-        return np.arange(n)
-    g = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
-    return connected_components(g, directed=False)[1]
+    return components(n, edges)
