@@ -60,6 +60,10 @@ def _one_blas_thread():
     slower in CPU and wall time on the shared 2-core machine (tower of 400 elements: 11.6 s, 3.5 s)."""
     if not _BLAS:
         try:
+            # scipy.linalg (solve_triangular, below) brings its own OpenBLAS: loaded first, so that the
+            # controller, which sees only the libraries loaded when it is made, limits it too (without it
+            # the FEA of bench/scale.py's towers took 2-3x longer once validation stopped loading scipy)
+            import scipy.linalg  # noqa: F401
             from threadpoolctl import ThreadpoolController
 
             _BLAS.append(ThreadpoolController().select(user_api="blas"))
