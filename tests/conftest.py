@@ -1,8 +1,10 @@
-"""Shared fixtures: where the repo and the benchmark cases are."""
+"""Shared fixtures: where the repo and the benchmark cases are; a fresh interpreter to run code in."""
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -29,3 +31,14 @@ def shared_cases() -> Path:
     except BarcliError as e:
         pytest.fail(f"benchmark cases unusable : {e}", pytrace=False)
     return where
+
+
+@pytest.fixture
+def fresh_python():
+    """Run Python source in a new interpreter (nothing imported yet: what a fresh ``barcli`` process
+    loads is what the code sees); returns its stdout, failing the test with its stderr if it fails."""
+    def run(code: str) -> str:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        return out.stdout
+    return run

@@ -160,12 +160,9 @@ def test_stop_at_every_point_fallback_is_the_sum_of_trapezoids():
     assert np.allclose(np.diff(t), seg, rtol=1e-12)
 
 
-def test_timing_does_not_load_matplotlib_and_pyplot_still_works_after():
+def test_timing_does_not_load_matplotlib_and_pyplot_still_works_after(fresh_python):
     """toppra imports matplotlib.pyplot for plots barcli never draws: a timed path leaves matplotlib
     unloaded (a fresh interpreter), and pyplot imported afterwards is the real module and draws."""
-    import subprocess
-    import sys
-
     code = (
         "import sys, numpy as np\n"
         "from barcli.export.timing import time_parameterize\n"
@@ -178,7 +175,6 @@ def test_timing_does_not_load_matplotlib_and_pyplot_still_works_after():
         "import matplotlib.pyplot as plt\n"
         "fig = plt.figure(); print('real', type(plt).__name__, callable(alg.plt.plot), fig is not None)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert "matplotlib loaded False" in out.stdout
-    assert "real module True True" in out.stdout
+    out = fresh_python(code)
+    assert "matplotlib loaded False" in out
+    assert "real module True True" in out

@@ -146,14 +146,11 @@ def test_stiffplan_sequence_is_the_full_solves_one_on_synthetic_frames(kind):
     assert fast.checks < 0.2 * full.checks
 
 
-def test_every_blas_library_runs_one_thread_during_the_estimates() -> None:
+def test_every_blas_library_runs_one_thread_during_the_estimates(fresh_python) -> None:
     """The estimates' dense algebra runs on one BLAS thread (a second made them 2.5-3x slower on the
     shared 2-core machine): every BLAS library the estimates use, numpy's and scipy.linalg's own, is
     limited, even in a process where nothing loaded scipy.linalg before (a fresh interpreter that has
     imported only the FEA, as ``barcli plan`` does since validation needs no scipy)."""
-    import subprocess
-    import sys
-
     code = (
         "import sys\n"
         "from barcli.fea.incremental import _one_blas_thread\n"
@@ -165,7 +162,5 @@ def test_every_blas_library_runs_one_thread_during_the_estimates() -> None:
         "if i['user_api'] == 'blas']\n"
         "print(libs)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    libs = eval(out.stdout.strip().splitlines()[-1])  # noqa: S307 - our own subprocess's list
+    libs = eval(fresh_python(code).strip().splitlines()[-1])  # noqa: S307 - our own subprocess's list
     assert len(libs) >= 2 and all(n == 1 for _, n in libs), libs
