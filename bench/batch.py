@@ -26,6 +26,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Optional
 
 from barcli import api
 from barcli.batch import collect_jobs, plan_portfolio, run_batch
@@ -76,23 +77,29 @@ def _warm() -> None:
     api.plan(tet_chain_arch(n_tets=1, span=0.5, width=0.12), CELL, {"motion": False})
 
 
-def _plan_one(job: Job) -> tuple[str, float]:
-    """One job in a pool process: (status or failure text, planning wall seconds)."""
+def _plan_one(job: Job) -> tuple[str, Optional[tuple], float]:
+    """One job in a pool process: (status or failure text, (sequence, max deformation per step) of a
+    plan, planning wall seconds)."""
     from barcli.errors import BarcliError
 
     t0 = time.perf_counter()
     try:
-        status = api.plan(job.design, job.cell, job.request, design_name=job.design_name,
-                          cell_name=job.cell_name).status
+        plan = api.plan(job.design, job.cell, job.request, design_name=job.design_name, cell_name=job.cell_name)
+        status, shape = plan.status, _shape(plan)
     except BarcliError as e:
-        status = f"failed: {e}"
-    return status, time.perf_counter() - t0
+        status, shape = f"failed: {e}", None
+    return status, shape, time.perf_counter() - t0
+
+
+def _shape(plan) -> tuple:
+    """What two runs of one job must agree on: the sequence and every step's max deformation."""
+    return tuple(plan.sequence), tuple(st.max_deformation for st in plan.steps)
 
 
 def pooled(jobs: list[Job], workers: int) -> tuple[float, dict]:
     """The jobs on a plain process pool (no Dask): ``workers`` spawned processes, imports warmed in each,
     one job per submission, as a worker frees up (the same dynamic scheduling a cluster does). Time
-    includes starting the processes. Returns (seconds, name -> (status, planning seconds))."""
+    includes starting the processes. Returns (seconds, name -> ``_plan_one``'s answer)."""
     import multiprocessing as mproc
     from concurrent.futures import ProcessPoolExecutor
 
@@ -129,11 +136,10 @@ def part_sweep(args) -> None:
             from barcli.model import load_document
 
             p = load_document(folder / "out" / row["plan"], "Plan") if row["plan"] else None
-            same = p is not None and p.sequence == s.sequence and \
-                [st.max_deformation for st in p.steps] == [st.max_deformation for st in s.steps]
+            same = p is not None and _shape(p) == _shape(s) == pool[job.name][1]
             t_s = f"{s.statistics.wall_time:.1f}"
         t_c = f"{row['planning_time']:.1f}" if row["planning_time"] is not None else "-"
-        status_p, t_p = pool[job.name]
+        status_p, _, t_p = pool[job.name]
         same = same and (status_p == "solved") == (row["status"] == "solved")
         why = "" if row["status"] == "solved" else f": {row['failure_reason'][:60]}"
         print(f"| {job.name} | {job.parameters['n_tets']} | {job.parameters['span_m']} | {row['status']}{why} | "

@@ -47,25 +47,18 @@ def test_point_pairs_of_too_few_points_or_no_radius_are_none() -> None:
     assert point_pairs_within(np.zeros((3, 3)), float("nan")).shape == (0, 2)
 
 
-def _scipy_labels(n: int, edges: np.ndarray) -> np.ndarray:
-    g = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)) if len(edges) else coo_matrix((n, n))
-    lab = connected_components(g, directed=False)[1]
-    first: dict[int, int] = {}
-    return np.array([first.setdefault(int(x), len(first)) for x in lab])
-
-
 @pytest.mark.parametrize("seed", range(6))
 def test_components_are_scipys_numbered_by_lowest_vertex(seed) -> None:
     rng = np.random.default_rng(seed)
     n = int(rng.integers(1, 400))
     edges = rng.integers(0, n, (int(rng.integers(0, n)), 2))
     got = components(n, edges)
-    np.testing.assert_array_equal(got, _scipy_labels(n, edges))
+    g = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)) if len(edges) else coo_matrix((n, n))
+    # scipy's labels, numbering included (the callers' messages name components in this order)
+    np.testing.assert_array_equal(got, connected_components(g, directed=False)[1])
     # vertex 0's component is 0 and labels appear in increasing order of their lowest vertex
     assert got[0] == 0 and list(dict.fromkeys(got.tolist())) == list(range(got.max() + 1))
-    # scipy's own numbering is the same order (callers' messages do not change)
-    g = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)) if len(edges) else coo_matrix((n, n))
-    np.testing.assert_array_equal(got, connected_components(g, directed=False)[1])
+    assert got.max() + 1 >= n - len(edges)  # m edges join at most m pairs of components
 
 
 def test_components_of_a_long_chain_and_of_no_edges() -> None:

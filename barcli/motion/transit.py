@@ -81,6 +81,7 @@ class TransitPlanner:
                     path = self._plan_fine(q_from, q_to, check, lo, hi, limit, seed,
                                            self.via_candidates(q_from, q_to, leave, arrive), st)
                     self._results[key] = (path, st.get("status", ""), limit, True)
+                    self.stats.time_in["transfer" if held is not None else "transit"] += time.perf_counter() - t0
                     return path
             if path is not None or tried >= limit:  # a failure is final only for a budget no larger
                 st.update(status=status, time=0.0, states_checked=0, motions_checked=0, cached=True)
